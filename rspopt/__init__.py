@@ -1,0 +1,8 @@
+"""rspopt: design running-specific prostheses with a SLIP model, gait NLPs and a whole-body model.
+
+Layers (see the README): A. identify the SLIP from measured data (:mod:`rspopt.identify`),
+B. simulate and optimise it (:mod:`rspopt.simulate`, :mod:`rspopt.gait`), C. reconstruct the
+whole body (:mod:`rspopt.reconstruct`).
+"""
+
+__version__ = "0.1.0"

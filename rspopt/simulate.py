@@ -1,0 +1,623 @@
+"""Forward dynamics of the two-legged SLIP, exactly as the paper's stance/flight pseudo-code.
+
+Rules (paper, section B):
+
+* touchdown when in flight and ``y < H0`` of the leg due next (also at once when the COM is
+  already below H0 at liftoff); the foot is placed at ``x + y / tan(theta0)`` on the ground;
+* stance force ``F = K (L - L0) + D dL/dt``; liftoff when ``F > 0``; legs alternate;
+* a fall is the COM reaching the ground, a stance that never ends (no liftoff within
+  ``max_stance_time_s``) or a leg that cannot push at touchdown.
+
+Flight is integrated in closed form. Stance is integrated with classical RK4 at a fixed step
+``dt_s`` from touchdown; events inside a step (liftoff, finish line, ground contact) are located
+by bisection on the RK4 step length to ``event_tol_s`` (1e-12 s by default), so event times do
+not depend on the step size. The stance equations are :func:`rspopt.dynamics.stance_terms`,
+compiled with Numba: the simulator and the NLPs share one definition of the dynamics.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal, Sequence
+
+import numba
+import numpy as np
+
+from . import dynamics
+from .errors import InputError
+from .params import GRAVITY_M_PER_S2, Biped
+
+__all__ = [
+    "InitialState",
+    "SimulationSettings",
+    "StepTable",
+    "Trajectory",
+    "SprintResult",
+    "simulate_sprint",
+    "sprint_time_grid",
+    "OUTCOMES",
+]
+
+_stance_terms = numba.njit(cache=True, inline="always")(dynamics.stance_terms)
+
+# Outcome codes of the compiled core; OUTCOMES gives the words.
+_FINISHED, _GROUND, _NO_LIFTOFF, _NO_PUSH, _TIMEOUT, _STEP_LIMIT = range(6)
+OUTCOMES = (
+    "finished",
+    "fell: the COM reached the ground",
+    "fell: no liftoff (stance did not end)",
+    "fell: the leg cannot push at touchdown",
+    "stopped: time limit reached before the finish",
+    "stopped: step limit reached before the finish",
+)
+"""Meaning of :attr:`SprintResult.outcome_code`, by index."""
+
+# Columns of the per-step record written by the compiled core.
+_STEP_COLUMNS = (
+    "leg", "t_touchdown", "x_td", "y_td", "vx_td", "vy_td", "cop_x",
+    "t_liftoff", "x_lo", "y_lo", "vx_lo", "vy_lo", "peak_force", "min_length",
+)
+_NCOL = len(_STEP_COLUMNS)
+LEG_NAMES = ("prosthetic", "intact")
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Initial COM state and first leg; explicit in every forward problem file.
+
+    Attributes
+    ----------
+    x_m, y_m:
+        COM position, m (y above the ground).
+    vx_m_per_s, vy_m_per_s:
+        COM velocity, m/s.
+    first_leg:
+        Which leg touches down first: ``"prosthetic"`` or ``"intact"``.
+    """
+
+    x_m: float
+    y_m: float
+    vx_m_per_s: float
+    vy_m_per_s: float = 0.0
+    first_leg: Literal["prosthetic", "intact"] = "prosthetic"
+
+    def __post_init__(self) -> None:
+        for name in ("x_m", "y_m", "vx_m_per_s", "vy_m_per_s"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError("must be a finite number", field=name, value=v)
+            object.__setattr__(self, name, float(v))
+        if self.y_m <= 0:
+            raise InputError("the COM must start above the ground (> 0 m)", field="y_m", value=self.y_m)
+        if self.first_leg not in LEG_NAMES:
+            raise InputError('must be "prosthetic" or "intact"', field="first_leg", value=self.first_leg)
+
+    @classmethod
+    def at_touchdown(cls, biped: Biped, speed_m_per_s: float, first_leg: str = "prosthetic") -> "InitialState":
+        """Start at x = 0 on the first leg's touchdown height with a horizontal velocity."""
+        return cls(0.0, biped.leg(first_leg).H0, speed_m_per_s, 0.0, first_leg)  # type: ignore[arg-type]
+
+    def as_array(self) -> np.ndarray:
+        """``[x, y, vx, vy]``."""
+        return np.array([self.x_m, self.y_m, self.vx_m_per_s, self.vy_m_per_s])
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """How the forward simulation is run.
+
+    Attributes
+    ----------
+    finish_distance_m:
+        Race distance measured on the COM from its start, m (100 m sprint).
+    dt_s:
+        RK4 step in stance, s. 5e-4 s keeps sprint times within 1e-7 s of a 1e-12-tolerance
+        adaptive integration (see the benchmark).
+    event_tol_s:
+        Tolerance of event location, s.
+    max_stance_time_s:
+        A stance longer than this is a fall (no liftoff), s.
+    max_time_s:
+        Simulated time limit, s.
+    max_steps:
+        Step limit.
+    """
+
+    finish_distance_m: float = 100.0
+    dt_s: float = 5e-4
+    event_tol_s: float = 1e-12
+    max_stance_time_s: float = 2.0
+    max_time_s: float = 60.0
+    max_steps: int = 400
+
+    def __post_init__(self) -> None:
+        for name in ("finish_distance_m", "dt_s", "event_tol_s", "max_stance_time_s", "max_time_s"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise InputError("must be a positive number", field=name, value=v)
+        if self.event_tol_s > 1e-9:
+            raise InputError("event tolerance must be <= 1e-9 s", field="event_tol_s", value=self.event_tol_s)
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1:
+            raise InputError("must be a positive integer", field="max_steps", value=self.max_steps)
+
+
+@dataclass(frozen=True)
+class StepTable:
+    """One row per stance, in order (arrays of equal length).
+
+    Attributes
+    ----------
+    leg:
+        ``"prosthetic"`` or ``"intact"`` per step.
+    t_touchdown_s, t_liftoff_s:
+        Event times, s. A step cut short by the finish line or a fall ends at that time.
+    cop_x_m:
+        Foot position on the ground, m.
+    touchdown_state, liftoff_state:
+        ``(n, 4)`` COM states ``(x, y, vx, vy)`` at the events.
+    peak_force_n:
+        Largest compressive leg force in the step, N (positive number).
+    max_compression_m:
+        Largest leg compression ``L0 - L``, m.
+    """
+
+    leg: tuple[str, ...]
+    t_touchdown_s: np.ndarray
+    t_liftoff_s: np.ndarray
+    cop_x_m: np.ndarray
+    touchdown_state: np.ndarray
+    liftoff_state: np.ndarray
+    peak_force_n: np.ndarray
+    max_compression_m: np.ndarray
+
+    @property
+    def stance_time_s(self) -> np.ndarray:
+        """Duration of each stance, s."""
+        return self.t_liftoff_s - self.t_touchdown_s
+
+    def __len__(self) -> int:
+        return len(self.leg)
+
+    def as_columns(self) -> dict[str, np.ndarray]:
+        """Plain column arrays for CSV/NPZ output (SI units in the names)."""
+        return {
+            "leg": np.array(self.leg),
+            "t_touchdown_s": self.t_touchdown_s,
+            "t_liftoff_s": self.t_liftoff_s,
+            "stance_time_s": self.stance_time_s,
+            "cop_x_m": self.cop_x_m,
+            "x_touchdown_m": self.touchdown_state[:, 0],
+            "y_touchdown_m": self.touchdown_state[:, 1],
+            "vx_touchdown_m_per_s": self.touchdown_state[:, 2],
+            "vy_touchdown_m_per_s": self.touchdown_state[:, 3],
+            "x_liftoff_m": self.liftoff_state[:, 0],
+            "y_liftoff_m": self.liftoff_state[:, 1],
+            "vx_liftoff_m_per_s": self.liftoff_state[:, 2],
+            "vy_liftoff_m_per_s": self.liftoff_state[:, 3],
+            "peak_force_n": self.peak_force_n,
+            "max_compression_m": self.max_compression_m,
+        }
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Sampled COM and COP motion.
+
+    Attributes
+    ----------
+    t_s:
+        Sample times, s (strictly increasing; events are samples).
+    state:
+        ``(n, 4)`` COM ``(x, y, vx, vy)`` in m and m/s.
+    leg:
+        Index of the leg in stance per sample (0 prosthetic, 1 intact, -1 flight).
+    cop_x_m:
+        Foot position in stance, NaN in flight, m.
+    force_n:
+        Leg force along the leg, N (negative in compression, 0 in flight).
+    length_m:
+        Leg length |COM - COP| in stance, NaN in flight, m.
+    """
+
+    t_s: np.ndarray
+    state: np.ndarray
+    leg: np.ndarray
+    cop_x_m: np.ndarray
+    force_n: np.ndarray
+    length_m: np.ndarray
+
+    def as_columns(self) -> dict[str, np.ndarray]:
+        """Plain column arrays for CSV/NPZ output."""
+        return {
+            "t_s": self.t_s,
+            "com_x_m": self.state[:, 0],
+            "com_y_m": self.state[:, 1],
+            "com_vx_m_per_s": self.state[:, 2],
+            "com_vy_m_per_s": self.state[:, 3],
+            "stance_leg": self.leg,
+            "cop_x_m": self.cop_x_m,
+            "leg_force_n": self.force_n,
+            "leg_length_m": self.length_m,
+        }
+
+
+@dataclass(frozen=True)
+class SprintResult:
+    """A forward simulation: outcome, sprint time and the per-step table.
+
+    Attributes
+    ----------
+    sprint_time_s:
+        Time for the COM to cover ``finish_distance_m``, s; NaN if the model did not finish.
+    fell:
+        True if the model fell (see :data:`OUTCOMES`).
+    outcome:
+        What ended the simulation, in words.
+    outcome_code:
+        Index into :data:`OUTCOMES`.
+    end_time_s:
+        Simulated time at the end, s.
+    end_state:
+        COM state at the end.
+    steps:
+        Per-stance table.
+    """
+
+    biped: Biped
+    initial: InitialState
+    settings: SimulationSettings
+    sprint_time_s: float
+    fell: bool
+    outcome: str
+    outcome_code: int
+    end_time_s: float
+    end_state: np.ndarray
+    steps: StepTable = field(repr=False)
+
+    @property
+    def finished(self) -> bool:
+        """True when the finish line was reached."""
+        return self.outcome_code == _FINISHED
+
+    def trajectory(self, sample_dt_s: float = 2e-3) -> Trajectory:
+        """Resample the motion: flight in closed form, stance re-integrated on the same RK4 grid."""
+        return _trajectory(self, sample_dt_s)
+
+
+# --------------------------------------------------------------------------------------------
+# Compiled core
+# --------------------------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _rk4(s, h, cop, L0, K, D, m, g):
+    x, y, vx, vy = s[0], s[1], s[2], s[3]
+    _, _, _, ax1, ay1 = _stance_terms(x, y, vx, vy, cop, L0, K, D, m, g)
+    x2, y2, vx2, vy2 = x + 0.5 * h * vx, y + 0.5 * h * vy, vx + 0.5 * h * ax1, vy + 0.5 * h * ay1
+    _, _, _, ax2, ay2 = _stance_terms(x2, y2, vx2, vy2, cop, L0, K, D, m, g)
+    x3, y3, vx3, vy3 = x + 0.5 * h * vx2, y + 0.5 * h * vy2, vx + 0.5 * h * ax2, vy + 0.5 * h * ay2
+    _, _, _, ax3, ay3 = _stance_terms(x3, y3, vx3, vy3, cop, L0, K, D, m, g)
+    x4, y4, vx4, vy4 = x + h * vx3, y + h * vy3, vx + h * ax3, vy + h * ay3
+    _, _, _, ax4, ay4 = _stance_terms(x4, y4, vx4, vy4, cop, L0, K, D, m, g)
+    out = np.empty(4)
+    out[0] = x + h / 6.0 * (vx + 2 * vx2 + 2 * vx3 + vx4)
+    out[1] = y + h / 6.0 * (vy + 2 * vy2 + 2 * vy3 + vy4)
+    out[2] = vx + h / 6.0 * (ax1 + 2 * ax2 + 2 * ax3 + ax4)
+    out[3] = vy + h / 6.0 * (ay1 + 2 * ay2 + 2 * ay3 + ay4)
+    return out
+
+
+@numba.njit(cache=True)
+def _events(s, cop, L0, K, D, m, g, finish):
+    """Event functions that trigger when they become > 0: liftoff, ground, finish line."""
+    _, _, F, _, _ = _stance_terms(s[0], s[1], s[2], s[3], cop, L0, K, D, m, g)
+    return F, -s[1], s[0] - finish
+
+
+@numba.njit(cache=True)
+def _locate(s, h, which, cop, L0, K, D, m, g, finish, tol):
+    """Smallest tau in (0, h] where event ``which`` crosses zero, by bisection on the RK4 step."""
+    lo, hi = 0.0, h
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        ev = _events(_rk4(s, mid, cop, L0, K, D, m, g), cop, L0, K, D, m, g, finish)
+        if ev[which] > 0.0:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+@numba.njit(cache=True)
+def _run(s0, legs, first, m, g, finish, dt, tol, max_stance, max_time, max_steps, steps):
+    """Event loop of the hybrid simulation. Returns (n_steps, outcome, t_end, sprint_time, state)."""
+    s = s0.copy()
+    t = 0.0
+    leg = first
+    n = 0
+    while True:
+        L0, K, D, H0, th = legs[leg, 0], legs[leg, 1], legs[leg, 2], legs[leg, 3], legs[leg, 4]
+        # Flight, closed form, until y falls below H0 (at once if it is already below).
+        if s[1] >= H0:
+            disc = s[3] * s[3] + 2.0 * g * (s[1] - H0)
+            t_td = (s[3] + math.sqrt(disc)) / g
+            if s[2] > 0.0 and s[0] + s[2] * t_td >= finish:
+                t_fin = (finish - s[0]) / s[2]
+                s[1] = s[1] + s[3] * t_fin - 0.5 * g * t_fin * t_fin
+                s[3] = s[3] - g * t_fin
+                s[0] = finish
+                return n, 0, t + t_fin, t + t_fin, s
+            s[0] += s[2] * t_td
+            s[1] = H0
+            s[3] -= g * t_td
+            t += t_td
+        if t > max_time:
+            return n, 4, t, np.nan, s
+        if n >= max_steps:
+            return n, 5, t, np.nan, s
+        cop = s[0] + s[1] / math.tan(th)
+        row = steps[n]
+        row[0] = leg
+        row[1] = t
+        row[2:6] = s
+        row[6] = cop
+        L, _, F, _, _ = _stance_terms(s[0], s[1], s[2], s[3], cop, L0, K, D, m, g)
+        peak = -F if F < 0 else 0.0
+        min_len = L
+        n += 1
+        if F > 0.0:
+            row[7] = t
+            row[8:12] = s
+            row[12] = peak
+            row[13] = min_len
+            return n, 3, t, np.nan, s
+        t_stance = 0.0
+        outcome = -1
+        while True:
+            s_new = _rk4(s, dt, cop, L0, K, D, m, g)
+            ev = _events(s_new, cop, L0, K, D, m, g, finish)
+            if ev[0] > 0.0 or ev[1] > 0.0 or ev[2] > 0.0:
+                tau = dt
+                which = 0
+                for e in range(3):
+                    if ev[e] > 0.0:
+                        tau_e = _locate(s, dt, e, cop, L0, K, D, m, g, finish, tol)
+                        if tau_e < tau or (tau_e == tau and e > which):
+                            tau = tau_e
+                            which = e
+                s = _rk4(s, tau, cop, L0, K, D, m, g)
+                t += tau
+                t_stance += tau
+                outcome = which
+                break
+            s = s_new
+            t += dt
+            t_stance += dt
+            Lk, _, Fk, _, _ = _stance_terms(s[0], s[1], s[2], s[3], cop, L0, K, D, m, g)
+            if -Fk > peak:
+                peak = -Fk
+            if Lk < min_len:
+                min_len = Lk
+            if t_stance > max_stance:
+                outcome = 3
+                break
+        row[7] = t
+        row[8:12] = s
+        row[12] = peak
+        row[13] = min_len
+        if outcome == 1:
+            return n, 1, t, np.nan, s
+        if outcome == 2:
+            return n, 0, t, t, s
+        if outcome == 3:
+            return n, 2, t, np.nan, s
+        leg = 1 - leg
+
+
+@numba.njit(cache=True, parallel=True)
+def _grid(s0, legs, first, m, g, finish, dt, tol, max_stance, max_time, max_steps, Ks, Ds):
+    n = Ks.size
+    times = np.empty(n)
+    codes = np.empty(n, dtype=np.int64)
+    for i in numba.prange(n):
+        lp = legs.copy()
+        lp[0, 1] = Ks[i]
+        lp[0, 2] = Ds[i]
+        steps = np.empty((max_steps + 1, 14))
+        _, code, _, ts, _ = _run(s0, lp, first, m, g, finish, dt, tol, max_stance, max_time, max_steps, steps)
+        times[i] = ts
+        codes[i] = code
+    return times, codes
+
+
+@numba.njit(cache=True)
+def _stance_samples(s0, duration, cop, L0, K, D, m, g, dt):
+    """RK4 nodes of one stance on the simulator's own grid, ending exactly at ``duration``."""
+    n_full = int(duration / dt)
+    if n_full * dt >= duration:
+        n_full -= 1
+    if n_full < 0:
+        n_full = 0
+    out = np.empty((n_full + 2, 5))
+    s = s0.copy()
+    out[0, 0] = 0.0
+    out[0, 1:] = s
+    for k in range(n_full):
+        s = _rk4(s, dt, cop, L0, K, D, m, g)
+        out[k + 1, 0] = (k + 1) * dt
+        out[k + 1, 1:] = s
+    rest = duration - n_full * dt
+    s = _rk4(s, rest, cop, L0, K, D, m, g)
+    out[n_full + 1, 0] = duration
+    out[n_full + 1, 1:] = s
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Public API
+# --------------------------------------------------------------------------------------------
+
+
+def _legs_array(biped: Biped) -> np.ndarray:
+    return np.array([[leg.L0, leg.K, leg.D, leg.H0, leg.theta0] for leg in (biped.prosthetic, biped.intact)])
+
+
+def simulate_sprint(
+    biped: Biped,
+    initial: InitialState,
+    settings: SimulationSettings | None = None,
+    *,
+    gravity_m_per_s2: float = GRAVITY_M_PER_S2,
+) -> SprintResult:
+    """Run the paper's hybrid forward dynamics from ``initial`` until the finish line or a fall.
+
+    Examples
+    --------
+    >>> from rspopt.params import table1_recording
+    >>> rec = table1_recording("sprinter_1e90")
+    >>> athlete = Biped(66.5, rec.prosthetic, rec.intact)
+    >>> res = simulate_sprint(athlete, InitialState.at_touchdown(athlete, 7.11))
+    >>> round(res.sprint_time_s, 2)
+    8.58
+    """
+    settings = settings or SimulationSettings()
+    steps = np.empty((settings.max_steps + 1, _NCOL))
+    n, code, t_end, t_sprint, s_end = _run(
+        initial.as_array(),
+        _legs_array(biped),
+        LEG_NAMES.index(initial.first_leg),
+        biped.mass_kg,
+        gravity_m_per_s2,
+        initial.x_m + settings.finish_distance_m,
+        settings.dt_s,
+        settings.event_tol_s,
+        settings.max_stance_time_s,
+        settings.max_time_s,
+        settings.max_steps,
+        steps,
+    )
+    rows = steps[:n]
+    legs = (biped.prosthetic, biped.intact)
+    l0 = np.array([legs[int(i)].L0 for i in rows[:, 0]])
+    table = StepTable(
+        leg=tuple(LEG_NAMES[int(i)] for i in rows[:, 0]),
+        t_touchdown_s=rows[:, 1].copy(),
+        t_liftoff_s=rows[:, 7].copy(),
+        cop_x_m=rows[:, 6].copy(),
+        touchdown_state=rows[:, 2:6].copy(),
+        liftoff_state=rows[:, 8:12].copy(),
+        peak_force_n=rows[:, 12].copy(),
+        max_compression_m=l0 - rows[:, 13],
+    )
+    return SprintResult(
+        biped=biped,
+        initial=initial,
+        settings=settings,
+        sprint_time_s=float(t_sprint),
+        fell=code in (_GROUND, _NO_LIFTOFF, _NO_PUSH),
+        outcome=OUTCOMES[code],
+        outcome_code=int(code),
+        end_time_s=float(t_end),
+        end_state=np.array(s_end),
+        steps=table,
+    )
+
+
+def sprint_time_grid(
+    biped: Biped,
+    initial: InitialState,
+    stiffness_n_per_m: Sequence[float],
+    damping_ns_per_m: Sequence[float],
+    settings: SimulationSettings | None = None,
+    *,
+    gravity_m_per_s2: float = GRAVITY_M_PER_S2,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sprint time over a grid of blade stiffness K (rows) and damping D (columns).
+
+    Runs in parallel on all cores. Returns ``(times_s, outcome_codes)``, both of shape
+    ``(len(K), len(D))``; a time is NaN where the model did not finish (see :data:`OUTCOMES`).
+    """
+    settings = settings or SimulationSettings()
+    Ks = np.asarray(stiffness_n_per_m, dtype=float)
+    Ds = np.asarray(damping_ns_per_m, dtype=float)
+    if Ks.ndim != 1 or Ds.ndim != 1 or Ks.size == 0 or Ds.size == 0:
+        raise InputError("K and D grids must be non-empty 1-D sequences", field="grid")
+    if np.any(Ks <= 0) or not np.all(np.isfinite(Ks)):
+        raise InputError("every stiffness must be > 0 N/m", field="grid.K", value=Ks.tolist())
+    if not np.all(np.isfinite(Ds)):
+        raise InputError("every damping must be finite", field="grid.D", value=Ds.tolist())
+    KK, DD = np.meshgrid(Ks, Ds, indexing="ij")
+    times, codes = _grid(
+        initial.as_array(),
+        _legs_array(biped),
+        LEG_NAMES.index(initial.first_leg),
+        biped.mass_kg,
+        gravity_m_per_s2,
+        initial.x_m + settings.finish_distance_m,
+        settings.dt_s,
+        settings.event_tol_s,
+        settings.max_stance_time_s,
+        settings.max_time_s,
+        settings.max_steps,
+        KK.ravel(),
+        DD.ravel(),
+    )
+    return times.reshape(KK.shape), codes.reshape(KK.shape)
+
+
+def _trajectory(res: SprintResult, sample_dt_s: float) -> Trajectory:
+    g = GRAVITY_M_PER_S2
+    legs = (res.biped.prosthetic, res.biped.intact)
+    m = res.biped.mass_kg
+    dt = res.settings.dt_s
+    parts_t, parts_s, parts_leg, parts_cop = [], [], [], []
+
+    def flight(t0: float, s: np.ndarray, t1: float) -> None:
+        if t1 <= t0:
+            return
+        tt = np.arange(t0, t1, sample_dt_s)
+        tau = tt - t0
+        st = np.column_stack([s[0] + s[2] * tau, s[1] + s[3] * tau - 0.5 * g * tau**2,
+                              np.full_like(tau, s[2]), s[3] - g * tau])
+        parts_t.append(tt)
+        parts_s.append(st)
+        parts_leg.append(np.full(tt.size, -1))
+        parts_cop.append(np.full(tt.size, np.nan))
+
+    t_prev, s_prev = 0.0, res.initial.as_array()
+    st = res.steps
+    for i in range(len(st)):
+        flight(t_prev, s_prev, st.t_touchdown_s[i])
+        leg_i = LEG_NAMES.index(st.leg[i])
+        leg = legs[leg_i]
+        dur = st.t_liftoff_s[i] - st.t_touchdown_s[i]
+        if dur > 0:
+            nodes = _stance_samples(st.touchdown_state[i], dur, st.cop_x_m[i], leg.L0, leg.K, leg.D, m, g, dt)
+        else:
+            nodes = np.concatenate([[0.0], st.touchdown_state[i]])[None, :]
+        parts_t.append(st.t_touchdown_s[i] + nodes[:, 0])
+        parts_s.append(nodes[:, 1:])
+        parts_leg.append(np.full(nodes.shape[0], leg_i))
+        parts_cop.append(np.full(nodes.shape[0], st.cop_x_m[i]))
+        t_prev, s_prev = st.t_liftoff_s[i], st.liftoff_state[i]
+    if res.end_time_s > t_prev:
+        flight(t_prev, s_prev, res.end_time_s)
+        tau = res.end_time_s - t_prev
+        parts_t.append(np.array([res.end_time_s]))
+        parts_s.append(np.array([[s_prev[0] + s_prev[2] * tau, s_prev[1] + s_prev[3] * tau - 0.5 * g * tau**2,
+                                  s_prev[2], s_prev[3] - g * tau]]))
+        parts_leg.append(np.array([-1]))
+        parts_cop.append(np.array([np.nan]))
+    t = np.concatenate(parts_t)
+    s = np.concatenate(parts_s)
+    leg = np.concatenate(parts_leg)
+    cop = np.concatenate(parts_cop)
+    force = np.zeros(t.size)
+    length = np.full(t.size, np.nan)
+    for i, lp in enumerate(legs):
+        sel = leg == i
+        L, _, F, _, _ = dynamics.stance_terms(s[sel, 0], s[sel, 1], s[sel, 2], s[sel, 3], cop[sel], lp.L0, lp.K, lp.D, m, g)
+        force[sel] = F
+        length[sel] = L
+    return Trajectory(t, s, leg, cop, force, length)
