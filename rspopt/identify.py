@@ -1,0 +1,525 @@
+"""Identification of the SLIP leg (paper Eq. 1) from measured stances.
+
+For one leg, the rest length L0, stiffness K and damping D minimise, over all of that leg's
+stances and samples,
+
+    E_f = sum_t (F(t) - (K (L(t) - L0) + D dL/dt(t)))^2            (Eq. 1)
+
+with F the measured leg-axis force (negative in compression, as in :mod:`rspopt.dynamics`).
+
+The fit is posed as a small CasADi NLP in (L0, K, D) and solved with Ipopt under the box bounds
+of :class:`IdentifyBounds`. Eq. 1 is linear in (K, c, D) with c = K L0, so the NLP has a closed
+form when no bound is active: ordinary least squares on F = K L - c + D dL/dt. Every stationary
+point of the NLP with K > 0 is that global minimum (the map (K, L0) -> (K, K L0) is invertible
+for K > 0), so Ipopt and the closed form must agree; the result carries their relative
+difference as a check of both. The closed form also drives a fast bootstrap over stances for
+the uncertainty of L0, K and D.
+
+Example
+-------
+>>> from rspopt.synthetic import SyntheticConfig, synthetic_dataset
+>>> data = synthetic_dataset(SyntheticConfig(n_stances_per_leg=4))
+>>> fits = identify_legs(data.stances)
+>>> fits["prosthetic"].require_success().K  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields
+from typing import Iterable, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .errors import InputError, SolverFailure
+from .params import LegParams
+from .stance import Stance
+
+__all__ = ["IdentifyBounds", "LegFit", "identify_leg", "identify_legs", "closed_form_fit"]
+
+_PARAMS = ("L0", "K", "D")
+
+
+@dataclass(frozen=True)
+class IdentifyBounds:
+    """Box bounds of the identification NLP.
+
+    Attributes
+    ----------
+    L0_m:
+        (lower, upper) rest length, m.
+    K_n_per_m:
+        (lower, upper) stiffness, N/m. The lower bound must be > 0 (a leg is a spring).
+    D_ns_per_m:
+        (lower, upper) damping, N s/m. Negative values are allowed by default: a negative D is a
+        legitimate finding (net positive work of the leg over the stance, push-off).
+    """
+
+    L0_m: tuple[float, float] = (0.5, 1.5)
+    K_n_per_m: tuple[float, float] = (1e3, 1e6)
+    D_ns_per_m: tuple[float, float] = (-2e3, 2e3)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            pair = getattr(self, f.name)
+            if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+                raise InputError("must be a pair (lower, upper)", field=f"bounds.{f.name}", value=pair)
+            lo, hi = pair
+            for v in (lo, hi):
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise InputError("bounds must be finite numbers", field=f"bounds.{f.name}", value=pair)
+            if not lo < hi:
+                raise InputError("lower bound must be < upper bound", field=f"bounds.{f.name}", value=pair)
+            object.__setattr__(self, f.name, (float(lo), float(hi)))
+        if self.K_n_per_m[0] <= 0:
+            raise InputError("stiffness lower bound must be > 0 N/m", field="bounds.K_n_per_m", value=self.K_n_per_m)
+        if self.L0_m[0] <= 0:
+            raise InputError("rest length lower bound must be > 0 m", field="bounds.L0_m", value=self.L0_m)
+
+    def pair(self, name: str) -> tuple[float, float]:
+        """Bounds of ``"L0"``, ``"K"`` or ``"D"`` in SI units."""
+        return {"L0": self.L0_m, "K": self.K_n_per_m, "D": self.D_ns_per_m}[name]
+
+
+@dataclass(frozen=True)
+class LegFit:
+    """Identified SLIP leg (Eq. 1) with its uncertainty, fit quality and solver record.
+
+    Attributes
+    ----------
+    leg:
+        Leg name, as in :attr:`rspopt.stance.Stance.leg`.
+    L0, K, D:
+        Identified rest length (m), stiffness (N/m) and damping (N s/m): the Ipopt solution.
+    H0, theta0:
+        Mean over the stances of the COM height at touchdown (m) and of the touchdown leg angle
+        (rad), from :attr:`Stance.touchdown_height_m` and :attr:`Stance.touchdown_angle_rad`.
+    H0_sd, theta0_sd:
+        Their sample standard deviations across stances (ddof = 1; NaN for a single stance).
+    L0_sd, K_sd, D_sd:
+        Bootstrap standard deviations over stances (stances resampled with replacement, closed
+        form fit per replicate, bounds not applied); NaN without a bootstrap.
+    L0_ci, K_ci, D_ci:
+        95 % percentile bootstrap intervals (2.5th, 97.5th percentile), same units.
+    n_bootstrap:
+        Number of bootstrap replicates used (replicates with a singular design are dropped).
+    force_error_pct:
+        Per-stance contact-force error, %: RMS over the stance of the residual
+        F - (K (L - L0) + D dL/dt) divided by the peak |F| of that stance, x 100.
+    force_error_pct_mean, force_error_pct_sd:
+        Mean and sample SD (ddof = 1; NaN for one stance) of ``force_error_pct``; the paper
+        reports 10.4 +/- 6.5 % (Sprinter 1E90) and 18.3 +/- 14.0 % (Xtreme).
+    objective_n2:
+        E_f at the solution, N^2.
+    n_stances, n_samples:
+        Stances and samples used.
+    closed_form_L0, closed_form_K, closed_form_D:
+        Unbounded linear least-squares solution of Eq. 1.
+    closed_form_rel_diff:
+        max over (L0, K, D) of |NLP - closed form| / max(|closed form|, scale), where scale is
+        the NLP scaling of that variable (keeps a D close to 0 from inflating the ratio).
+    closed_form_agrees:
+        ``closed_form_rel_diff <= 1e-6``; ``None`` when a bound is active (then the two solve
+        different problems and are not expected to agree).
+    bounds_active:
+        Names of the variables at a bound at the solution (within 1e-6 of the bound range).
+    bounds:
+        The bounds used.
+    status, success, iterations, solve_time_s, constraint_violation:
+        Ipopt's ``return_status``, whether it converged, its iteration count, wall time of the
+        solve (s) and final primal infeasibility.
+    sources:
+        :attr:`Stance.source` of the stances used, in order.
+    """
+
+    leg: str
+    L0: float
+    K: float
+    D: float
+    H0: float
+    theta0: float
+    H0_sd: float
+    theta0_sd: float
+    L0_sd: float
+    K_sd: float
+    D_sd: float
+    L0_ci: tuple[float, float]
+    K_ci: tuple[float, float]
+    D_ci: tuple[float, float]
+    n_bootstrap: int
+    force_error_pct: tuple[float, ...]
+    force_error_pct_mean: float
+    force_error_pct_sd: float
+    objective_n2: float
+    n_stances: int
+    n_samples: int
+    closed_form_L0: float
+    closed_form_K: float
+    closed_form_D: float
+    closed_form_rel_diff: float
+    closed_form_agrees: bool | None
+    bounds_active: tuple[str, ...]
+    bounds: IdentifyBounds
+    status: str
+    success: bool
+    iterations: int
+    solve_time_s: float
+    constraint_violation: float
+    sources: tuple[str, ...]
+
+    def require_success(self) -> "LegFit":
+        """Return ``self`` if Ipopt converged, else raise :class:`SolverFailure`."""
+        if not self.success:
+            raise SolverFailure(self.status, f"identification of the {self.leg} leg (Eq. 1) did not converge")
+        return self
+
+    def to_leg_params(self) -> LegParams:
+        """The identified leg as simulation parameters (L0, K, D, H0, theta0).
+
+        Raises
+        ------
+        SolverFailure
+            If the fit did not converge.
+        InputError
+            If the identified values cannot be simulated, e.g. H0 > L0 sin(theta0) (the leg
+            would land in tension) or theta0 outside (0, pi/2).
+        """
+        self.require_success()
+        try:
+            return LegParams(L0=self.L0, K=self.K, D=self.D, H0=self.H0, theta0=self.theta0)
+        except InputError as err:
+            where = f"identified.{self.leg}" + (f".{err.field}" if err.field else "")
+            kwargs = {"value": err.value} if err.has_value else {}
+            raise InputError(f"identified values are not physical for simulation: {err.reason}", field=where, **kwargs) from None
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain mapping of every field (tuples as lists, bounds as a table) for results files."""
+        out: dict[str, object] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, IdentifyBounds):
+                v = {g.name: list(getattr(v, g.name)) for g in fields(v)}
+            elif isinstance(v, tuple):
+                v = list(v)
+            out[f.name] = v
+        return out
+
+
+# --------------------------------------------------------------------------------------------
+# Data preparation and the closed form
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _LegData:
+    """Concatenated samples of one leg, with the centring and scales used by both solvers."""
+
+    L: np.ndarray
+    L_dot: np.ndarray
+    F: np.ndarray
+    stance_slices: tuple[slice, ...]
+    L_ref: float  # m, mean leg length: centring makes the design matrix well conditioned
+    L_scale: float  # m
+    rate_scale: float  # m/s
+    force_scale: float  # N
+
+
+def _prepare(stances: Sequence[Stance]) -> _LegData:
+    if len(stances) == 0:
+        raise InputError("no stance for this leg", field="stances", value=0)
+    for s in stances:
+        if not isinstance(s, Stance):
+            raise InputError("expected rspopt.stance.Stance objects", field="stances", value=type(s).__name__)
+    legs = {s.leg for s in stances}
+    if len(legs) != 1:
+        raise InputError("all stances of one fit must belong to the same leg", field="stances.leg", value=sorted(legs))
+    leg = stances[0].leg
+    for s in stances:
+        # Median rather than all samples: noise may push a few samples near liftoff above 0.
+        if np.median(s.force_n) >= 0:
+            raise InputError(
+                "leg force is not compressive over the stance: F must be negative in compression "
+                "(sign convention of the model)",
+                field=f"stances.{leg}.force_n",
+                value=s.source or "stance",
+            )
+    slices, start = [], 0
+    for s in stances:
+        slices.append(slice(start, start + len(s.t_s)))
+        start += len(s.t_s)
+    L = np.concatenate([s.length_m for s in stances])
+    L_dot = np.concatenate([s.length_rate_m_per_s for s in stances])
+    F = np.concatenate([s.force_n for s in stances])
+    L_ref = float(np.mean(L))
+    L_scale = float(np.std(L))
+    rate_scale = float(np.std(L_dot))
+    force_scale = float(np.max(np.abs(F)))
+    if not L_scale > 1e-9 * max(L_ref, 1.0):
+        raise InputError("leg length is constant over all stances: K and L0 cannot be identified",
+                         field=f"stances.{leg}.length_m", value=L_ref)
+    if not rate_scale > 1e-12:
+        raise InputError("leg length rate is constant over all stances: D cannot be identified",
+                         field=f"stances.{leg}.length_rate_m_per_s", value=float(np.mean(L_dot)))
+    data = _LegData(L, L_dot, F, tuple(slices), L_ref, L_scale, rate_scale, force_scale)
+    sv = np.linalg.svd(_design(data, L, L_dot), compute_uv=False)
+    if sv[-1] < 1e-8 * sv[0]:
+        raise InputError(
+            f"degenerate data: L, dL/dt and a constant are collinear (condition number {sv[0] / max(sv[-1], 1e-300):.3g})",
+            field=f"stances.{leg}",
+            value=len(stances),
+        )
+    return data
+
+
+def _design(data: _LegData, L: np.ndarray, L_dot: np.ndarray) -> np.ndarray:
+    """Scaled design matrix of Eq. 1 in theta = (K sL, -K (L0 - L_ref), D sLd) / F_scale."""
+    return np.column_stack([(L - data.L_ref) / data.L_scale, np.ones_like(L), L_dot / data.rate_scale])
+
+
+def _from_theta(data: _LegData, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(L0, K, D) from scaled linear coefficients (works on arrays of replicates)."""
+    K = theta[..., 0] * data.force_scale / data.L_scale
+    c = -theta[..., 1] * data.force_scale  # = K (L0 - L_ref)
+    D = theta[..., 2] * data.force_scale / data.rate_scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        L0 = data.L_ref + c / K
+    return L0, K, D
+
+
+def _closed_form(data: _LegData) -> tuple[float, float, float]:
+    A = _design(data, data.L, data.L_dot)
+    theta, *_ = np.linalg.lstsq(A, data.F / data.force_scale, rcond=None)
+    L0, K, D = _from_theta(data, theta)
+    return float(L0), float(K), float(D)
+
+
+def closed_form_fit(stances: Sequence[Stance]) -> tuple[float, float, float]:
+    """Unbounded linear least-squares solution (L0 m, K N/m, D N s/m) of Eq. 1 over ``stances``.
+
+    Eq. 1 is linear in K, c = K L0 and D: F = K L - c + D dL/dt. All stances must be of one leg.
+    """
+    return _closed_form(_prepare(list(stances)))
+
+
+def _bootstrap(data: _LegData, n: int, seed: int) -> np.ndarray:
+    """(n_ok, 3) replicates of (L0, K, D) from resampling stances with replacement."""
+    A = _design(data, data.L, data.L_dot)
+    y = data.F / data.force_scale
+    # Per-stance normal equations: a replicate is a weighted sum of them, so the bootstrap costs
+    # one 3x3 solve per replicate instead of a refit over all samples.
+    G = np.stack([A[sl].T @ A[sl] for sl in data.stance_slices])
+    b = np.stack([A[sl].T @ y[sl] for sl in data.stance_slices])
+    n_st = len(data.stance_slices)
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, n_st, size=(n, n_st))
+    w = np.stack([np.bincount(p, minlength=n_st) for p in picks]).astype(float)
+    Gw = np.einsum("bi,ijk->bjk", w, G)
+    bw = np.einsum("bi,ij->bj", w, b)
+    ok = np.linalg.cond(Gw) < 1e12
+    theta = np.linalg.solve(Gw[ok], bw[ok][..., None])[..., 0]
+    L0, K, D = _from_theta(data, theta)
+    reps = np.column_stack([L0, K, D])
+    return reps[np.all(np.isfinite(reps), axis=1)]
+
+
+# --------------------------------------------------------------------------------------------
+# The NLP
+# --------------------------------------------------------------------------------------------
+
+
+def _solve_nlp(data: _LegData, bounds: IdentifyBounds) -> dict[str, object]:
+    # Variables are scaled to O(1): L0 = L_ref + sL0 z0, K = sK zK, D = sD zD, with scales taken
+    # from the data (not from the closed form, so that the cross-check stays independent).
+    s_L0 = max(float(np.ptp(data.L)), 1e-3)
+    s_K = data.force_scale / float(np.ptp(data.L))
+    s_D = data.force_scale / float(np.max(np.abs(data.L_dot)))
+    scale = {"L0": s_L0, "K": s_K, "D": s_D}
+    off = {"L0": data.L_ref, "K": 0.0, "D": 0.0}
+
+    z = ca.MX.sym("z", 3)
+    L0 = off["L0"] + s_L0 * z[0]
+    K = s_K * z[1]
+    D = s_D * z[2]
+    L = ca.DM(data.L)
+    L_dot = ca.DM(data.L_dot)
+    F = ca.DM(data.F)
+    residual = F - (K * (L - L0) + D * L_dot)  # Eq. 1
+    # Normalised by the sample count and force scale so the objective is O(1e-2) for any data set.
+    J = ca.sumsqr(residual) / (data.F.size * data.force_scale**2)
+
+    lbz = [(bounds.pair(p)[0] - off[p]) / scale[p] for p in _PARAMS]
+    ubz = [(bounds.pair(p)[1] - off[p]) / scale[p] for p in _PARAMS]
+    # Initial guess from the data alone: leg unloaded at its longest, stiffness from the force
+    # and length ranges, no damping.
+    guess = {
+        "L0": float(np.clip(np.max(data.L), *bounds.L0_m)),
+        "K": float(np.clip(s_K, *bounds.K_n_per_m)),
+        "D": float(np.clip(0.0, *bounds.D_ns_per_m)),
+    }
+    z0 = [(guess[p] - off[p]) / scale[p] for p in _PARAMS]
+    opts = {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.tol": 1e-14,
+        "ipopt.acceptable_iter": 0,  # no "acceptable" early exit: the closed-form check needs the optimum
+        "ipopt.nlp_scaling_method": "none",  # already scaled by hand
+        "ipopt.max_iter": 200,
+        "ipopt.hessian_approximation": "exact",
+    }
+    solver = ca.nlpsol("identify_eq1", "ipopt", {"x": z, "f": J}, opts)
+    t0 = time.perf_counter()
+    sol = solver(x0=z0, lbx=lbz, ubx=ubz)
+    wall = time.perf_counter() - t0
+    stats = solver.stats()
+    zs = np.asarray(sol["x"]).ravel()
+    values = {p: off[p] + scale[p] * zs[i] for i, p in enumerate(_PARAMS)}
+    inf_pr = stats.get("iterations", {}).get("inf_pr", [0.0])
+    return {
+        "values": values,
+        "scale": scale,
+        "status": str(stats["return_status"]),
+        "success": bool(stats["success"]),
+        "iterations": int(stats["iter_count"]),
+        "solve_time_s": wall,
+        "constraint_violation": float(inf_pr[-1]) if len(inf_pr) else 0.0,
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# Public entry points
+# --------------------------------------------------------------------------------------------
+
+
+def _mean_sd(x: np.ndarray) -> tuple[float, float]:
+    return float(np.mean(x)), float(np.std(x, ddof=1)) if x.size > 1 else math.nan
+
+
+def identify_leg(
+    stances: Sequence[Stance],
+    *,
+    bounds: IdentifyBounds | None = None,
+    bootstrap: int = 200,
+    seed: int = 0,
+) -> LegFit:
+    """Identify L0, K, D of one leg from all its stances (Eq. 1), with uncertainty and checks.
+
+    Parameters
+    ----------
+    stances:
+        The leg's stances; all must have the same :attr:`Stance.leg`.
+    bounds:
+        Box bounds of the NLP; :class:`IdentifyBounds` defaults when ``None``.
+    bootstrap:
+        Number of bootstrap replicates over stances (0 disables it; needs >= 2 stances).
+    seed:
+        Seed of the bootstrap's random generator (results are reproducible).
+
+    Returns
+    -------
+    LegFit
+        Check ``success`` or call :meth:`LegFit.require_success` before using the values.
+
+    Raises
+    ------
+    InputError
+        No stance, stances of several legs, force of the wrong sign, or degenerate data
+        (constant L or dL/dt, collinear columns).
+    """
+    stances = list(stances)
+    bounds = bounds or IdentifyBounds()
+    if isinstance(bootstrap, bool) or not isinstance(bootstrap, int) or bootstrap < 0:
+        raise InputError("must be an integer >= 0", field="bootstrap", value=bootstrap)
+    data = _prepare(stances)
+    leg = stances[0].leg
+    nlp = _solve_nlp(data, bounds)
+    v = nlp["values"]
+    cf = dict(zip(_PARAMS, _closed_form(data)))
+
+    active = []
+    for p in _PARAMS:
+        lo, hi = bounds.pair(p)
+        if min(abs(v[p] - lo), abs(v[p] - hi)) <= 1e-6 * (hi - lo):
+            active.append(p)
+    rel = max(abs(v[p] - cf[p]) / max(abs(cf[p]), nlp["scale"][p]) for p in _PARAMS)
+
+    residual = data.F - (v["K"] * (data.L - v["L0"]) + v["D"] * data.L_dot)
+    errors = np.array([
+        100.0 * math.sqrt(float(np.mean(residual[sl] ** 2))) / float(np.max(np.abs(data.F[sl])))
+        for sl in data.stance_slices
+    ])
+    err_mean, err_sd = _mean_sd(errors)
+
+    if bootstrap > 0 and len(stances) >= 2:
+        reps = _bootstrap(data, bootstrap, seed)
+    else:
+        reps = np.empty((0, 3))
+    if len(reps) >= 2:
+        sd = np.std(reps, axis=0, ddof=1)
+        lo, hi = np.percentile(reps, [2.5, 97.5], axis=0)
+        ci = [(float(lo[i]), float(hi[i])) for i in range(3)]
+    else:
+        sd = np.full(3, math.nan)
+        ci = [(math.nan, math.nan)] * 3
+
+    H0, H0_sd = _mean_sd(np.array([s.touchdown_height_m for s in stances]))
+    th0, th0_sd = _mean_sd(np.array([s.touchdown_angle_rad for s in stances]))
+
+    return LegFit(
+        leg=leg,
+        L0=float(v["L0"]),
+        K=float(v["K"]),
+        D=float(v["D"]),
+        H0=H0,
+        theta0=th0,
+        H0_sd=H0_sd,
+        theta0_sd=th0_sd,
+        L0_sd=float(sd[0]),
+        K_sd=float(sd[1]),
+        D_sd=float(sd[2]),
+        L0_ci=ci[0],
+        K_ci=ci[1],
+        D_ci=ci[2],
+        n_bootstrap=int(len(reps)),
+        force_error_pct=tuple(float(e) for e in errors),
+        force_error_pct_mean=err_mean,
+        force_error_pct_sd=err_sd,
+        objective_n2=float(np.sum(residual**2)),
+        n_stances=len(stances),
+        n_samples=int(data.F.size),
+        closed_form_L0=cf["L0"],
+        closed_form_K=cf["K"],
+        closed_form_D=cf["D"],
+        closed_form_rel_diff=float(rel),
+        closed_form_agrees=None if active else bool(rel <= 1e-6),
+        bounds_active=tuple(active),
+        bounds=bounds,
+        status=nlp["status"],
+        success=nlp["success"],
+        iterations=nlp["iterations"],
+        solve_time_s=nlp["solve_time_s"],
+        constraint_violation=nlp["constraint_violation"],
+        sources=tuple(s.source for s in stances),
+    )
+
+
+def identify_legs(
+    stances: Iterable[Stance],
+    *,
+    bounds: IdentifyBounds | None = None,
+    bootstrap: int = 200,
+    seed: int = 0,
+) -> dict[str, LegFit]:
+    """:func:`identify_leg` for each leg found in ``stances`` (grouped by :attr:`Stance.leg`).
+
+    Legs appear in the order of their first stance. Every leg uses the same ``seed``, so a leg's
+    fit does not depend on which other legs are present.
+    """
+    groups: dict[str, list[Stance]] = {}
+    for s in stances:
+        groups.setdefault(s.leg, []).append(s)
+    if not groups:
+        raise InputError("no stance to identify", field="stances", value=0)
+    return {leg: identify_leg(g, bounds=bounds, bootstrap=bootstrap, seed=seed) for leg, g in groups.items()}
