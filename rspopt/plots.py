@@ -1,0 +1,107 @@
+"""Figures of the run folders (PNG through matplotlib's Agg backend; no display needed)."""
+
+from __future__ import annotations
+
+from typing import Mapping, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .simulate import Trajectory  # noqa: E402
+
+__all__ = [
+    "sprint_time_map",
+    "com_paths",
+    "com_height_over_time",
+    "parameter_trend",
+]
+
+
+def sprint_time_map(
+    K: Sequence[float],
+    D: Sequence[float],
+    times_s: np.ndarray,
+    *,
+    marks: Mapping[str, tuple[float, float]] = {},
+    title: str = "100 m sprint time over blade stiffness and damping",
+):
+    """The paper's Fig. 8: sprint time over K x D with falls marked and named blades as points."""
+    K = np.asarray(K)
+    D = np.asarray(D)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    masked = np.ma.masked_invalid(times_s)
+    mesh = ax.pcolormesh(D, K / 1e3, masked, shading="nearest", cmap="viridis_r")
+    fig.colorbar(mesh, ax=ax, label="100 m time (s)")
+    fell = ~np.isfinite(times_s)
+    if fell.any():
+        kk, dd = np.meshgrid(K, D, indexing="ij")
+        ax.scatter(dd[fell], kk[fell] / 1e3, marker="x", color="crimson", s=18, label="fell / did not finish")
+    for name, (k, d) in marks.items():
+        ax.plot(d, k / 1e3, "o", mfc="white", mec="black", ms=8)
+        ax.annotate(name, (d, k / 1e3), textcoords="offset points", xytext=(6, 6), fontsize=9)
+    ax.set_xlabel("blade damping D (N s/m)")
+    ax.set_ylabel("blade stiffness K (kN/m)")
+    ax.set_title(title)
+    if fell.any():
+        ax.legend(loc="upper right", fontsize=8)
+    return fig
+
+
+def com_paths(
+    trajectories: Mapping[str, Trajectory],
+    *,
+    x_max_m: float = 12.0,
+    title: str = "COM path",
+):
+    """COM height over forward position for several runs (the paper's Fig. 6)."""
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    for label, tr in trajectories.items():
+        sel = tr.state[:, 0] - tr.state[0, 0] <= x_max_m
+        ax.plot(tr.state[sel, 0] - tr.state[0, 0], tr.state[sel, 1], label=label, lw=1.4)
+    ax.set_xlabel("forward COM position from start (m)")
+    ax.set_ylabel("COM height (m)")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def com_height_over_time(trajectories: Mapping[str, Trajectory], *, t_max_s: float = 1.5, title: str = "COM height"):
+    """COM height over time with stance phases shaded (one panel per run)."""
+    n = len(trajectories)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 * n + 0.6), sharex=True, squeeze=False)
+    for ax, (label, tr) in zip(axes[:, 0], trajectories.items()):
+        sel = tr.t_s <= t_max_s
+        ax.plot(tr.t_s[sel], tr.state[sel, 1], color="black", lw=1.2)
+        for leg, color in ((0, "tab:orange"), (1, "tab:blue")):
+            ax.fill_between(tr.t_s[sel], 0, 1, where=tr.leg[sel] == leg, color=color, alpha=0.15,
+                            transform=ax.get_xaxis_transform(),
+                            label="prosthetic stance" if leg == 0 else "intact stance")
+        ax.set_ylabel("COM y (m)")
+        ax.set_title(label, fontsize=9)
+    axes[0, 0].legend(fontsize=8, loc="lower right")
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.suptitle(title)
+    return fig
+
+
+def parameter_trend(
+    series: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+    *,
+    xlabel: str,
+    ylabel: str = "100 m time (s)",
+    title: str = "",
+):
+    """Lines of y over x, one per named series (NaN where the model fell)."""
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for label, (x, y) in series.items():
+        ax.plot(x, y, "o-", label=label, ms=4)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig

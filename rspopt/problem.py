@@ -1,0 +1,343 @@
+"""Problem files: TOML in, typed studies out.
+
+A problem file names the study (``name``, ``kind``) and gives its sections; :func:`load_problem`
+validates everything and returns a frozen study object, so that nothing downstream ever sees an
+unchecked value. Every error names the file, the dotted field and the value.
+
+Common sections::
+
+    name = "paper_forward"          # run folder results/<name>/ (letters, digits, _ and -)
+    kind = "forward"                # see KINDS
+    description = "..."
+
+    [subject]                       # preset = "paper", or mass_kg / height_m / prosthetic_side
+    preset = "paper"
+
+    [legs.prosthetic]               # preset = "table1.<recording>.<leg>", with optional overrides,
+    preset = "table1.sprinter_1e90.prosthetic"   # or all of L0, K, D, H0, theta0
+    [legs.intact]
+    preset = "table1.sprinter_1e90.intact"
+
+The kind-specific sections are documented on each ``*Study`` class.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Union
+
+import numpy as np
+
+from .errors import InputError
+from .params import Biped, LegParams, Subject, paper_subject, table1
+from .simulate import InitialState, SimulationSettings
+from .tomlcheck import REQUIRED, Table
+
+__all__ = [
+    "Blade",
+    "KDGrid",
+    "ForwardStudy",
+    "IdentifyStudy",
+    "Study",
+    "KINDS",
+    "load_problem",
+    "parse_problem",
+]
+
+_NAME = re.compile(r"^[A-Za-z0-9_-]+$")
+_LEG_FIELDS = ("L0", "K", "D", "H0", "theta0")
+
+
+@dataclass(frozen=True)
+class Blade:
+    """A blade to compare: the prosthetic leg's stiffness and damping.
+
+    Attributes
+    ----------
+    name:
+        Key used in ``summary.json`` (``"sprinter_1e90"``).
+    K:
+        Prosthetic leg stiffness, N/m.
+    D:
+        Prosthetic leg damping, N s/m.
+    label:
+        Human-readable name for plots.
+    """
+
+    name: str
+    K: float
+    D: float
+    label: str
+
+
+@dataclass(frozen=True)
+class KDGrid:
+    """A K x D grid of blade parameters (N/m, N s/m), both evenly spaced."""
+
+    K: tuple[float, ...]
+    D: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class ForwardStudy:
+    """The paper's forward simulation: blades compared on 100 m time, a K x D map, a K scan.
+
+    Sections: ``[initial]`` (x_m, y_m, vx_m_per_s, vy_m_per_s, first_leg: all explicit),
+    ``[simulation]`` (optional :class:`~rspopt.simulate.SimulationSettings` fields),
+    ``[[blades]]`` (name, K, D, optional label), optional ``[grid]`` (K_min, K_max, K_n,
+    D_min, D_max, D_n) and optional ``stiffness_scales`` (factors on each blade's K, Fig. 6).
+    """
+
+    name: str
+    description: str
+    subject: Subject
+    biped: Biped
+    initial: InitialState
+    settings: SimulationSettings
+    blades: tuple[Blade, ...]
+    grid: KDGrid | None
+    stiffness_scales: tuple[float, ...]
+    source: str
+    resolved: dict = field(repr=False, compare=False)
+    kind: str = "forward"
+
+
+@dataclass(frozen=True)
+class IdentifyStudy:
+    """Eq. 1 identification on a synthetic dataset made from known legs (recovered vs true).
+
+    Sections: ``[legs]`` are the *true* legs; ``[synthetic]`` (options of
+    :class:`rspopt.synthetic.SyntheticConfig`), ``[identify]`` (bootstrap, seed, bounds).
+    """
+
+    name: str
+    description: str
+    subject: Subject
+    biped: Biped
+    synthetic: dict
+    bootstrap: int
+    seed: int
+    bounds: dict
+    source: str
+    resolved: dict = field(repr=False, compare=False)
+    kind: str = "identify"
+
+
+Study = Union[ForwardStudy, IdentifyStudy]
+
+
+# --------------------------------------------------------------------------------------------
+# Sections shared by all kinds
+# --------------------------------------------------------------------------------------------
+
+
+def parse_subject(t: Table | None) -> Subject:
+    """``[subject]``: ``preset = "paper"`` / ``"paper_able_bodied"`` or explicit fields."""
+    if t is None:
+        return paper_subject()
+    preset = t.str("preset", None, choices=("paper", "paper_able_bodied"))
+    base = paper_subject(able_bodied=preset == "paper_able_bodied") if preset else None
+    mass = t.float("mass_kg", base.mass_kg if base else REQUIRED, gt=0)
+    height = t.float("height_m", base.height_m if base else REQUIRED, gt=0)
+    side_default = base.prosthetic_side if base else "right"
+    side = t.str("prosthetic_side", side_default, choices=("left", "right", "none"))
+    name = t.str("name", base.name if base else "subject")
+    t.done()
+    try:
+        return Subject(mass, height, None if side in (None, "none") else side, name)
+    except InputError as err:
+        raise err.located(file=t.file, prefix=t.prefix) from None
+
+
+def parse_leg(t: Table) -> LegParams:
+    """``[legs.<role>]``: a Table 1 preset with optional overrides, or all five fields."""
+    values: dict[str, float] = {}
+    preset = t.str("preset", None)
+    if preset is not None:
+        parts = preset.split(".")
+        recs = table1()
+        if len(parts) != 3 or parts[0] != "table1" or parts[1] not in recs or parts[2] not in ("prosthetic", "intact"):
+            choices = [f"table1.{r}.{leg}" for r in sorted(recs) for leg in ("prosthetic", "intact")]
+            raise t.error("preset", f"unknown preset (known: {', '.join(choices)})", preset)
+        values = getattr(recs[parts[1]], parts[2]).as_dict()
+    for name in _LEG_FIELDS:
+        if t.has(name) or preset is None:
+            values[name] = t.float(name)
+    t.done()
+    try:
+        return LegParams(**values)
+    except InputError as err:
+        raise err.located(file=t.file, prefix=t.prefix) from None
+
+
+def parse_biped(top: Table, subject: Subject) -> Biped:
+    """``[legs.prosthetic]`` and ``[legs.intact]`` with the subject's mass."""
+    legs = top.table("legs")
+    pros = parse_leg(legs.table("prosthetic"))
+    intact = parse_leg(legs.table("intact"))
+    legs.done()
+    return Biped(subject.mass_kg, pros, intact)
+
+
+def _leg_dict(leg: LegParams) -> dict:
+    return leg.as_dict()
+
+
+def _resolved_common(name: str, kind: str, description: str, subject: Subject, biped: Biped) -> dict:
+    return {
+        "name": name,
+        "kind": kind,
+        "description": description,
+        "subject": {
+            "mass_kg": subject.mass_kg,
+            "height_m": subject.height_m,
+            "prosthetic_side": subject.prosthetic_side or "none",
+            "name": subject.name,
+        },
+        "legs": {"prosthetic": _leg_dict(biped.prosthetic), "intact": _leg_dict(biped.intact)},
+    }
+
+
+# --------------------------------------------------------------------------------------------
+# Kinds
+# --------------------------------------------------------------------------------------------
+
+
+def _parse_initial(t: Table) -> InitialState:
+    values = dict(
+        x_m=t.float("x_m"),
+        y_m=t.float("y_m", gt=0),
+        vx_m_per_s=t.float("vx_m_per_s"),
+        vy_m_per_s=t.float("vy_m_per_s"),
+        first_leg=t.str("first_leg", choices=("prosthetic", "intact")),
+    )
+    t.done()
+    return InitialState(**values)
+
+
+def _parse_settings(t: Table | None) -> SimulationSettings:
+    if t is None:
+        return SimulationSettings()
+    d = SimulationSettings()
+    values = dict(
+        finish_distance_m=t.float("finish_distance_m", d.finish_distance_m, gt=0),
+        dt_s=t.float("dt_s", d.dt_s, gt=0, le=0.01),
+        event_tol_s=t.float("event_tol_s", d.event_tol_s, gt=0, le=1e-9),
+        max_stance_time_s=t.float("max_stance_time_s", d.max_stance_time_s, gt=0),
+        max_time_s=t.float("max_time_s", d.max_time_s, gt=0),
+        max_steps=t.int("max_steps", d.max_steps, ge=1, le=100_000),
+    )
+    t.done()
+    return SimulationSettings(**values)
+
+
+def _parse_forward(top: Table, name: str, description: str, subject: Subject, biped: Biped) -> ForwardStudy:
+    initial = _parse_initial(top.table("initial"))
+    settings = _parse_settings(top.table("simulation", None))
+    blades = []
+    for bt in top.tables("blades"):
+        bname = bt.str("name")
+        if not _NAME.match(bname):
+            raise bt.error("name", "use letters, digits, _ and - only", bname)
+        blades.append(Blade(bname, bt.float("K", gt=0), bt.float("D"), bt.str("label", bname)))
+        bt.done()
+    if not blades:
+        raise top.error("blades", "give at least one [[blades]] entry")
+    if len({b.name for b in blades}) != len(blades):
+        raise top.error("blades", "blade names must be unique", [b.name for b in blades])
+    grid = None
+    gt = top.table("grid", None)
+    if gt is not None:
+        kmin, kmax = gt.float("K_min", gt=0), gt.float("K_max", gt=0)
+        dmin, dmax = gt.float("D_min"), gt.float("D_max")
+        kn, dn = gt.int("K_n", ge=2, le=1001), gt.int("D_n", ge=2, le=1001)
+        if kmax <= kmin:
+            raise gt.error("K_max", f"must be > K_min = {kmin:g}", kmax)
+        if dmax <= dmin:
+            raise gt.error("D_max", f"must be > D_min = {dmin:g}", dmax)
+        gt.done()
+        grid = KDGrid(tuple(np.linspace(kmin, kmax, kn)), tuple(np.linspace(dmin, dmax, dn)))
+    scales = top.floats("stiffness_scales", (0.75, 1.0, 1.25), gt=0)
+    resolved = _resolved_common(name, "forward", description, subject, biped)
+    resolved["initial"] = {
+        "x_m": initial.x_m, "y_m": initial.y_m, "vx_m_per_s": initial.vx_m_per_s,
+        "vy_m_per_s": initial.vy_m_per_s, "first_leg": initial.first_leg,
+    }
+    resolved["simulation"] = {
+        "finish_distance_m": settings.finish_distance_m, "dt_s": settings.dt_s,
+        "event_tol_s": settings.event_tol_s, "max_stance_time_s": settings.max_stance_time_s,
+        "max_time_s": settings.max_time_s, "max_steps": settings.max_steps,
+    }
+    resolved["blades"] = [{"name": b.name, "K": b.K, "D": b.D, "label": b.label} for b in blades]
+    if grid is not None:
+        resolved["grid"] = {"K_min": grid.K[0], "K_max": grid.K[-1], "K_n": len(grid.K),
+                            "D_min": grid.D[0], "D_max": grid.D[-1], "D_n": len(grid.D)}
+    resolved["stiffness_scales"] = list(scales)
+    return ForwardStudy(name, description, subject, biped, initial, settings, tuple(blades), grid, scales,
+                        top.file, resolved)
+
+
+def _parse_identify(top: Table, name: str, description: str, subject: Subject, biped: Biped) -> IdentifyStudy:
+    syn = top.table("synthetic", {})
+    synthetic = dict(syn.raw)
+    for k in synthetic:
+        syn.has(k)  # validated against SyntheticConfig when the study runs
+    syn.done()
+    it = top.table("identify", {})
+    bootstrap = it.int("bootstrap", 200, ge=0, le=100_000)
+    seed = it.int("seed", 0, ge=0)
+    bt = it.table("bounds", {})
+    bounds = {}
+    for key in ("L0", "K", "D"):
+        if bt.has(key):
+            lohi = bt.floats(key, min_len=2)
+            if len(lohi) != 2 or lohi[0] >= lohi[1]:
+                raise bt.error(key, "must be [lower, upper] with lower < upper", list(lohi))
+            bounds[key] = lohi
+    bt.done()
+    it.done()
+    resolved = _resolved_common(name, "identify", description, subject, biped)
+    resolved["synthetic"] = synthetic
+    resolved["identify"] = {"bootstrap": bootstrap, "seed": seed, "bounds": {k: list(v) for k, v in bounds.items()}}
+    return IdentifyStudy(name, description, subject, biped, synthetic, bootstrap, seed, bounds, top.file, resolved)
+
+
+KINDS: dict[str, Callable[..., Any]] = {
+    "forward": _parse_forward,
+    "identify": _parse_identify,
+}
+"""Parser of each problem kind: ``(top, name, description, subject, biped) -> Study``."""
+
+
+def parse_problem(raw: dict, *, file: str | Path = "<problem>") -> Study:
+    """Validate a parsed TOML document and build its study."""
+    top = Table(raw, file=file)
+    stem = Path(str(file)).stem
+    name = top.str("name", stem)
+    if not _NAME.match(name):
+        raise top.error("name", "use letters, digits, _ and - only (it names the run folder)", name)
+    kind = top.str("kind", choices=sorted(KINDS))
+    description = top.str("description", "")
+    subject = parse_subject(top.table("subject", None))
+    biped = parse_biped(top, subject)
+    study = KINDS[kind](top, name, description, subject, biped)
+    top.done()
+    return study
+
+
+def load_problem(path: str | Path) -> Study:
+    """Read and validate a problem file; errors name the file, the field and the value."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such problem file", file=path)
+    try:
+        with path.open("rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(f"not valid TOML: {err}", file=path) from None
+    except UnicodeDecodeError:
+        raise InputError("not a text (UTF-8) file", file=path) from None
+    return parse_problem(raw, file=path)

@@ -1,0 +1,190 @@
+"""Run folders: everything a solve writes, staged under a temporary name and renamed at the end.
+
+A run folder ``results/<name>/`` holds the resolved problem (``problem.toml``), the
+machine-readable ``summary.json``, trajectories as NPZ and CSV, and PNG figures. It is built in
+``results/.tmp-<name>-<random>/`` and renamed into place only when the solve has finished, so a
+crash or Ctrl-C never leaves a half-written folder, and an existing folder is replaced only when
+asked (``overwrite=True``), after the new one is complete.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import tomli_w
+
+from .errors import InputError
+
+__all__ = ["RunFolder", "to_jsonable", "read_summary"]
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Plain JSON types; NaN and infinities become ``null`` so that no NaN reads as a number."""
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    return obj
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class RunFolder:
+    """A run folder being written; use as a context manager.
+
+    Parameters
+    ----------
+    results_dir:
+        Parent folder (``results/``).
+    name:
+        The problem's name; the final folder is ``results_dir / name``.
+    overwrite:
+        Replace an existing folder of that name (only once the new one is complete).
+
+    Raises
+    ------
+    InputError
+        At construction, if the folder exists and ``overwrite`` is false: checked before any
+        work is done.
+    """
+
+    def __init__(self, results_dir: str | Path, name: str, *, overwrite: bool = False) -> None:
+        self.final = Path(results_dir) / name
+        self.overwrite = overwrite
+        if self.final.exists() and not overwrite:
+            raise InputError(
+                "run folder already exists; pass --overwrite to replace it or remove it first",
+                file=self.final,
+            )
+        self.final.parent.mkdir(parents=True, exist_ok=True)
+        self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{name}-", dir=self.final.parent))
+        self.files: list[str] = []
+
+    def __enter__(self) -> "RunFolder":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.abort()
+
+    def path(self, name: str) -> Path:
+        """Path of a file inside the staged folder (sub-folders are created)."""
+        p = self.dir / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if name not in self.files:
+            self.files.append(name)
+        return p
+
+    def write_text(self, name: str, text: str) -> Path:
+        """Write a text file."""
+        p = self.path(name)
+        _atomic_write(p, text.encode())
+        return p
+
+    def write_json(self, name: str, obj: Any) -> Path:
+        """Write JSON (NaN as null, keys sorted for stable diffs)."""
+        return self.write_text(name, json.dumps(to_jsonable(obj), indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+    def write_toml(self, name: str, obj: Mapping[str, Any]) -> Path:
+        """Write a TOML document (the resolved problem)."""
+        return self.write_text(name, tomli_w.dumps(_toml_clean(obj)))
+
+    def write_npz(self, name: str, **arrays: Any) -> Path:
+        """Write a compressed NPZ of named arrays."""
+        p = self.path(name)
+        np.savez_compressed(p, **{k: np.asarray(v) for k, v in arrays.items()})
+        return p
+
+    def write_csv(self, name: str, columns: Mapping[str, Any]) -> Path:
+        """Write equal-length columns as CSV with a header row (floats with 10 significant digits)."""
+        cols = {k: np.asarray(v) for k, v in columns.items()}
+        lengths = {len(v) for v in cols.values()}
+        if len(lengths) > 1:
+            raise ValueError(f"CSV columns differ in length: { {k: len(v) for k, v in cols.items()} }")
+        p = self.path(name)
+        n = lengths.pop() if lengths else 0
+        with p.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(list(cols))
+            for i in range(n):
+                w.writerow([_cell(v[i]) for v in cols.values()])
+        return p
+
+    def save_figure(self, fig: Any, name: str) -> Path:
+        """Save a matplotlib figure as PNG and close it."""
+        import matplotlib.pyplot as plt
+
+        p = self.path(name)
+        fig.savefig(p, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        return p
+
+    def commit(self) -> Path:
+        """Move the staged folder into place (replacing an old one only now, if allowed)."""
+        old = None
+        if self.final.exists():
+            if not self.overwrite:
+                self.abort()
+                raise InputError("run folder appeared while solving; not overwritten", file=self.final)
+            old = self.final.with_name(f".old-{self.final.name}-{os.getpid()}")
+            os.replace(self.final, old)
+        os.replace(self.dir, self.final)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        return self.final
+
+    def abort(self) -> None:
+        """Remove the staged folder; an existing run folder is left untouched."""
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def _cell(v: Any) -> Any:
+    if isinstance(v, (float, np.floating)):
+        return "" if not math.isfinite(float(v)) else f"{float(v):.10g}"
+    return v
+
+
+def _toml_clean(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _toml_clean(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, (list, tuple)):
+        return [_toml_clean(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def read_summary(run_dir: str | Path) -> dict:
+    """Read ``summary.json`` of a run folder."""
+    p = Path(run_dir) / "summary.json"
+    if not p.is_file():
+        raise InputError("not a run folder (no summary.json)", file=run_dir)
+    return json.loads(p.read_text())

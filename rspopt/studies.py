@@ -1,0 +1,147 @@
+"""Run a validated study and fill its run folder: the step between problem files and reports.
+
+Each ``run_<kind>`` takes a study from :mod:`rspopt.problem` and a :class:`RunFolder`, writes its
+arrays, tables and figures, and returns the summary dictionary (written as ``summary.json``).
+Keys of each summary are documented on its function. Every summary has ``kind``, ``name``,
+``success`` (false when any solve failed or any requested figure could not be made) and
+``messages`` (what a reader should know, in words).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from . import plots
+from .params import table1
+from .problem import ForwardStudy, IdentifyStudy, Study
+from .runfolder import RunFolder
+from .simulate import OUTCOMES, simulate_sprint, sprint_time_grid
+
+__all__ = ["run_study", "run_forward", "Progress"]
+
+Progress = Callable[[str], None]
+"""A callable that receives one line of progress text."""
+
+
+def _quiet(_: str) -> None:
+    pass
+
+
+def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = _quiet) -> dict:
+    """The paper's forward simulation for each blade, the K x D map and the stiffness scan.
+
+    Summary keys
+    ------------
+    sprint_time_s : {blade: float | null}
+        100 m time per blade (null when the model fell).
+    fell, outcome, n_steps : {blade: ...}
+        Fall flag, what ended the run, number of stances.
+    mean_speed_m_per_s : {blade: float | null}
+        Finish distance / sprint time.
+    paper : {blade: {paper_sprint_time_s, relative_difference}}
+        For blades named like a Table 1 recording.
+    stiffness_scan : {blade: {"scales": [...], "K_n_per_m": [...], "sprint_time_s": [...]}}
+        Sprint time with the blade's K scaled (D kept), the paper's Fig. 6/8 question.
+    higher_K_is_faster : {blade: bool}
+        Whether sprint time decreases monotonically with K over the scanned scales.
+    damping_scan : {blade: {"D_ns_per_m": [...], "sprint_time_s": [...], "first_fall_D_ns_per_m": float | null}}
+        Sprint time along the grid's D values at the blade's K.
+    grid : {"K_n_per_m", "D_ns_per_m", "sprint_time_s" (rows K, columns D, null = fell), "outcome_code"}
+    """
+    summary: dict = {"sprint_time_s": {}, "fell": {}, "outcome": {}, "n_steps": {}, "mean_speed_m_per_s": {},
+                     "paper": {}, "stiffness_scan": {}, "higher_K_is_faster": {}, "damping_scan": {}, "messages": []}
+    recordings = table1()
+    trajectories = {}
+    for blade in study.blades:
+        progress(f"simulating {blade.label}")
+        biped = study.biped.with_blade(K=blade.K, D=blade.D)
+        res = simulate_sprint(biped, study.initial, study.settings)
+        summary["sprint_time_s"][blade.name] = res.sprint_time_s
+        summary["fell"][blade.name] = res.fell
+        summary["outcome"][blade.name] = res.outcome
+        summary["n_steps"][blade.name] = len(res.steps)
+        summary["mean_speed_m_per_s"][blade.name] = study.settings.finish_distance_m / res.sprint_time_s
+        if blade.name in recordings:
+            paper_t = recordings[blade.name].paper_sprint_time_s
+            summary["paper"][blade.name] = {
+                "paper_sprint_time_s": paper_t,
+                "relative_difference": (res.sprint_time_s - paper_t) / paper_t,
+            }
+        tr = res.trajectory()
+        trajectories[blade.label] = tr
+        out.write_npz(f"trajectories/{blade.name}.npz", **tr.as_columns())
+        out.write_csv(f"trajectories/{blade.name}.csv", tr.as_columns())
+        out.write_csv(f"steps/{blade.name}.csv", res.steps.as_columns())
+        if not res.finished:
+            summary["messages"].append(f"{blade.label}: {res.outcome} after {len(res.steps)} steps")
+
+        scan_times, scan_trajs = [], {}
+        for scale in study.stiffness_scales:
+            r = simulate_sprint(study.biped.with_blade(K=blade.K * scale, D=blade.D), study.initial, study.settings)
+            scan_times.append(r.sprint_time_s)
+            scan_trajs[f"K x {scale:g} ({blade.K * scale / 1e3:.1f} kN/m)"] = r.trajectory()
+        summary["stiffness_scan"][blade.name] = {
+            "scales": list(study.stiffness_scales),
+            "K_n_per_m": [blade.K * s for s in study.stiffness_scales],
+            "sprint_time_s": scan_times,
+        }
+        order = np.argsort(study.stiffness_scales)
+        t_sorted = np.asarray(scan_times)[order]
+        summary["higher_K_is_faster"][blade.name] = bool(np.all(np.diff(t_sorted) < 0))
+        out.save_figure(plots.com_paths(scan_trajs, title=f"COM path with scaled blade stiffness: {blade.label} (Fig. 6)"),
+                        f"fig6_com_stiffness_{blade.name}.png")
+
+    out.save_figure(plots.com_height_over_time(trajectories, title="COM height and stance phases"),
+                    "com_height_over_time.png")
+    out.save_figure(plots.com_paths(trajectories, title="COM path per blade"), "com_paths.png")
+    out.save_figure(
+        plots.parameter_trend(
+            {b.label: (summary["stiffness_scan"][b.name]["scales"], summary["stiffness_scan"][b.name]["sprint_time_s"])
+             for b in study.blades},
+            xlabel="blade stiffness / measured stiffness", title="Sprint time over blade stiffness (D kept)"),
+        "stiffness_trend.png")
+
+    if study.grid is not None:
+        K, D = np.array(study.grid.K), np.array(study.grid.D)
+        progress(f"sweeping {K.size} x {D.size} blades")
+        t0 = time.perf_counter()
+        times, codes = sprint_time_grid(study.biped, study.initial, K, D, study.settings)
+        elapsed = time.perf_counter() - t0
+        summary["grid"] = {"K_n_per_m": K, "D_ns_per_m": D, "sprint_time_s": times, "outcome_code": codes,
+                           "outcomes": list(OUTCOMES), "wall_time_s": elapsed}
+        out.write_npz("grid.npz", K_n_per_m=K, D_ns_per_m=D, sprint_time_s=times, outcome_code=codes)
+        out.save_figure(plots.sprint_time_map(K, D, times, marks={b.label: (b.K, b.D) for b in study.blades},
+                                              title="100 m time over blade K and D (Fig. 8)"),
+                        "fig8_sprint_time_map.png")
+        series = {}
+        for blade in study.blades:
+            dt, dc = sprint_time_grid(study.biped, study.initial, [blade.K], D, study.settings)
+            falls = D[~np.isfinite(dt[0])]
+            summary["damping_scan"][blade.name] = {
+                "D_ns_per_m": D, "sprint_time_s": dt[0],
+                "first_fall_D_ns_per_m": float(falls.min()) if falls.size else None,
+            }
+            series[blade.label] = (D, dt[0])
+        out.save_figure(plots.parameter_trend(series, xlabel="blade damping D (N s/m)",
+                                              title="Sprint time over blade damping (K kept)"),
+                        "damping_trend.png")
+    summary["success"] = True
+    return summary
+
+
+def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = _quiet) -> dict:
+    """Eq. 1 identification on a synthetic dataset: recovered vs true legs."""
+    raise NotImplementedError("identification studies arrive with rspopt.identify")
+
+
+RUNNERS = {"forward": run_forward, "identify": run_identify}
+
+
+def run_study(study: Study, out: RunFolder, *, progress: Progress = _quiet) -> dict:
+    """Run any study kind; returns the summary (with ``kind`` and ``name`` filled in)."""
+    summary = RUNNERS[study.kind](study, out, progress=progress)
+    summary = {"kind": study.kind, "name": study.name, "description": study.description, **summary}
+    return summary
