@@ -366,7 +366,9 @@ def _run(s0, legs, first, m, g, finish, dt, tol, max_stance, max_time, max_steps
         peak = -F if F < 0 else 0.0
         min_len = L
         n += 1
-        if F > 0.0:
+        # A leg landing within a nanometre of its rest length (H0 = L0 sin(theta0) in floating
+        # point) is not in tension: without this the rounding of H0 / sin(theta0) decides.
+        if F > 1e-9 * K * L0:
             row[7] = t
             row[8:12] = s
             row[12] = peak

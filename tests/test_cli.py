@@ -1,0 +1,105 @@
+"""The command line: a solve writes a complete run folder; bad input is one line and exit 2."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rspopt.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+FORWARD = REPO / "problems" / "paper_forward.toml"
+
+
+def _small_forward(tmp_path: Path, extra: str = "", replace: tuple[str, str] | None = None) -> Path:
+    text = FORWARD.read_text()
+    # A coarse grid keeps the test fast; everything else is the shipped problem.
+    text = text.replace("K_n = 21", "K_n = 3").replace("D_n = 21", "D_n = 3")
+    if replace:
+        assert replace[0] in text, replace[0]
+        text = text.replace(*replace)
+    p = tmp_path / "p.toml"
+    p.write_text(text + extra)
+    return p
+
+
+def test_solve_writes_complete_run_folder(tmp_path, capsys):
+    problem = _small_forward(tmp_path)
+    assert main(["solve", str(problem), "--results-dir", str(tmp_path / "res"), "--quiet"]) == 0
+    run = tmp_path / "res" / "paper_forward"
+    summary = json.loads((run / "summary.json").read_text())
+    assert set(summary["sprint_time_s"]) == {"sprinter_1e90", "xtreme"}
+    assert summary["success"] is True
+    for name in ("problem.toml", "fig8_sprint_time_map.png", "fig6_com_stiffness_sprinter_1e90.png",
+                 "trajectories/sprinter_1e90.npz", "trajectories/xtreme.csv", "steps/xtreme.csv", "grid.npz"):
+        assert (run / name).is_file(), name
+    # The resolved problem solves again to the same numbers.
+    again = tmp_path / "again"
+    assert main(["solve", str(run / "problem.toml"), "--results-dir", str(again), "--quiet"]) == 0
+    s2 = json.loads((again / "paper_forward" / "summary.json").read_text())
+    assert s2["sprint_time_s"] == summary["sprint_time_s"]
+    assert not [p for p in (tmp_path / "res").iterdir() if p.name.startswith(".")]
+
+
+def test_existing_run_folder_is_not_overwritten_silently(tmp_path, capsys):
+    problem = _small_forward(tmp_path)
+    res = tmp_path / "res"
+    (res / "paper_forward").mkdir(parents=True)
+    marker = res / "paper_forward" / "keep.txt"
+    marker.write_text("old")
+    assert main(["solve", str(problem), "--results-dir", str(res), "--quiet"]) == 2
+    assert "already exists" in capsys.readouterr().err
+    assert marker.read_text() == "old"
+    assert main(["solve", str(problem), "--results-dir", str(res), "--quiet", "--overwrite"]) == 0
+    assert not marker.exists() and (res / "paper_forward" / "summary.json").is_file()
+
+
+BAD = [
+    (("K = 1.69e4\nD = 8.77", "K = 1.69e4\nD = 8.77\nstifness = 3"), "blades[0].stifness", "unknown key"),
+    (("K = 1.69e4\nD = 8.77", "K = -3.0\nD = 8.77"), "blades[0].K = -3.0", "must be > 0"),
+    (("vx_m_per_s = 7.11", 'vx_m_per_s = "fast"'), "initial.vx_m_per_s = 'fast'", "must be a number"),
+    (('preset = "table1.sprinter_1e90.intact"', 'preset = "table1.sprinter_1e90.intact"\ntheta0 = 1.7'),
+     "legs.intact.theta0 = 1.7", "(0, pi/2)"),
+    (('preset = "table1.sprinter_1e90.intact"', 'preset = "table1.sprinter_1e90.intact"\nH0 = 1.1'),
+     "legs.intact.H0 = 1.1", "tension"),
+    (('preset = "paper"', "mass_kg = 0.0\nheight_m = 1.68"), "subject.mass_kg = 0.0", "must be > 0"),
+    (("first_leg = \"prosthetic\"", "first_leg = \"left\""), "initial.first_leg = 'left'", "must be one of"),
+    (("K_min = 1.0e4", "K_min = 4.0e4"), "grid.K_max", "must be > K_min"),
+    (('kind = "forward"', 'kind = "forwards"'), "kind = 'forwards'", "must be one of"),
+]
+
+
+@pytest.mark.parametrize("replace, where, words", BAD)
+def test_bad_input_is_one_line_naming_file_field_value(tmp_path, capsys, replace, where, words):
+    problem = _small_forward(tmp_path, replace=replace)
+    assert main(["solve", str(problem), "--results-dir", str(tmp_path / "res")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    assert str(problem) in err and where in err and words in err, err
+    assert not (tmp_path / "res" / "paper_forward").exists()
+
+
+def test_missing_and_malformed_files(tmp_path, capsys):
+    assert main(["check", str(tmp_path / "nope.toml")]) == 2
+    assert "no such problem file" in capsys.readouterr().err
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = [unclosed\n")
+    assert main(["check", str(bad)]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+
+
+def test_console_command_exits_2_without_traceback(tmp_path):
+    exe = shutil.which("rspopt") or str(Path(sys.executable).with_name("rspopt"))
+    problem = _small_forward(tmp_path, replace=("K = 1.69e4\nD = 8.77", "K = 0\nD = 8.77"))
+    proc = subprocess.run([exe, "solve", str(problem), "--results-dir", str(tmp_path / "r")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and "blades[0].K = 0.0" in proc.stderr
+    proc = subprocess.run([exe, "solve", str(problem), "--results-dir", str(tmp_path / "r"), "--debug"],
+                          capture_output=True, text=True)
+    assert proc.returncode != 0 and "Traceback" in proc.stderr

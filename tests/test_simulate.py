@@ -1,0 +1,144 @@
+"""The forward simulator against physics and against an independent scipy implementation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from rspopt import dynamics
+from rspopt.params import GRAVITY_M_PER_S2 as G, Biped, LegParams
+from rspopt.simulate import InitialState, SimulationSettings, simulate_sprint, sprint_time_grid
+from rspopt.simulate_scipy import sprint_time_scipy
+
+
+def test_paper_times_within_5_percent_and_xtreme_slower(sprinter, xtreme_on_sprinter, paper_start):
+    t_s = simulate_sprint(sprinter, paper_start).sprint_time_s
+    t_x = simulate_sprint(xtreme_on_sprinter, paper_start).sprint_time_s
+    assert abs(t_s - 8.53) / 8.53 < 0.05
+    assert abs(t_x - 9.33) / 9.33 < 0.05
+    assert t_x > t_s
+
+
+def test_lower_damping_is_faster_and_large_damping_falls(sprinter, paper_start):
+    times = [simulate_sprint(sprinter.with_blade(D=d), paper_start).sprint_time_s for d in (0.0, 50.0, 100.0, 300.0)]
+    assert np.all(np.diff(times) > 0)
+    heavy = simulate_sprint(sprinter.with_blade(D=1000.0), paper_start)
+    assert heavy.fell and math.isnan(heavy.sprint_time_s)
+
+
+@pytest.mark.parametrize("k_scale, d", [(1.0, 8.77), (1.5, 8.77), (1.2, 92.3), (0.8, 300.0)])
+def test_agrees_with_independent_solve_ivp(sprinter, paper_start, k_scale, d):
+    biped = sprinter.with_blade(K=sprinter.prosthetic.K * k_scale, D=d)
+    ref, ref_fell, ref_steps = sprint_time_scipy(biped, paper_start)
+    res = simulate_sprint(biped, paper_start)
+    assert not ref_fell and res.finished
+    assert len(res.steps) == ref_steps
+    assert abs(res.sprint_time_s - ref) < 1e-6
+
+
+def test_sprint_time_does_not_depend_on_step_size(sprinter, paper_start):
+    coarse = simulate_sprint(sprinter, paper_start, SimulationSettings(dt_s=1e-3)).sprint_time_s
+    fine = simulate_sprint(sprinter, paper_start, SimulationSettings(dt_s=1e-4)).sprint_time_s
+    assert abs(coarse - fine) < 1e-6
+
+
+def test_liftoff_is_located_where_the_leg_force_vanishes(sprinter, paper_start):
+    res = simulate_sprint(sprinter, paper_start)
+    st = res.steps
+    for i in range(len(st) - 1):
+        leg = sprinter.leg(st.leg[i])
+        x, y, vx, vy = st.liftoff_state[i]
+        _, _, F, _, _ = dynamics.stance_terms(x, y, vx, vy, st.cop_x_m[i], leg.L0, leg.K, leg.D, sprinter.mass_kg, G)
+        # F crosses zero from below with slope ~ K dL/dt ~ 1e5 N/s: 1e-12 s of time is ~1e-7 N.
+        assert 0 < F < 1e-5
+        assert st.leg[i] != st.leg[i + 1]
+
+
+def test_touchdown_rule_places_the_foot_by_theta0(sprinter, paper_start):
+    res = simulate_sprint(sprinter, paper_start)
+    st = res.steps
+    for i in range(len(st)):
+        leg = sprinter.leg(st.leg[i])
+        x, y = st.touchdown_state[i, :2]
+        assert y <= leg.H0 + 1e-12
+        assert st.cop_x_m[i] == pytest.approx(x + y / math.tan(leg.theta0), abs=1e-12)
+
+
+def test_immediate_touchdown_when_liftoff_is_below_h0():
+    # A low touchdown height on the second leg: the COM lifts off below it and the next leg
+    # lands at once, at the liftoff state (the paper's rule, "also when already below H0").
+    a = LegParams(1.05, 1.69e4, 8.77, 0.941, 1.34)
+    b = LegParams(1.06, 2.14e4, 29.2, 1.03, 1.37)
+    res = simulate_sprint(Biped(66.5, a, b), InitialState(0.0, 0.941, 7.11, 0.0), SimulationSettings(max_steps=6))
+    st = res.steps
+    below = np.flatnonzero(st.liftoff_state[:-1, 1] < np.array([1.03 if leg == "prosthetic" else 0.941 for leg in st.leg[:-1]]))
+    assert below.size > 0
+    i = below[0]
+    assert st.t_touchdown_s[i + 1] == st.t_liftoff_s[i]
+    np.testing.assert_array_equal(st.touchdown_state[i + 1], st.liftoff_state[i])
+
+
+def _standard_slip(theta: float) -> tuple[Biped, float]:
+    leg = LegParams(1.0, 2.0e4, 0.0, math.sin(theta), theta)
+    m = 80.0
+    return Biped(m, leg, leg), m * G * 1.0 + 0.5 * m * 5.0**2
+
+
+def _apex_fixed_point(biped: Biped, energy: float, theta: float) -> float:
+    settings = SimulationSettings(finish_distance_m=1e4, max_steps=1)
+
+    def next_apex(y: float) -> float:
+        vx = math.sqrt(2 * (energy - biped.mass_kg * G * y) / biped.mass_kg)
+        s = simulate_sprint(biped, InitialState(0.0, y, vx, 0.0), settings).steps.liftoff_state[0]
+        return s[1] + s[3] ** 2 / (2 * G) - y
+
+    return brentq(next_apex, math.sin(theta) + 0.005, math.sin(theta) + 0.03, xtol=1e-15)
+
+
+def test_energy_is_conserved_without_damping_over_50_steps():
+    # D = 0 and H0 = L0 sin(theta0): no touchdown pre-compression and no dissipation. From an
+    # apex fixed point every liftoff is at or above H0, so the pseudo-code adds no energy.
+    theta = math.radians(68.0)
+    biped, energy = _standard_slip(theta)
+    y = _apex_fixed_point(biped, energy, theta)
+    vx = math.sqrt(2 * (energy - biped.mass_kg * G * y) / biped.mass_kg)
+    res = simulate_sprint(biped, InitialState(0.0, y, vx, 0.0), SimulationSettings(finish_distance_m=1e4, max_steps=50))
+    assert len(res.steps) == 50
+    assert np.all(res.steps.liftoff_state[:, 1] >= biped.prosthetic.H0 - 1e-9)
+    tr = res.trajectory(sample_dt_s=1e-3)
+    leg = biped.prosthetic
+    stance = tr.leg >= 0
+    e = 0.5 * biped.mass_kg * (tr.state[:, 2] ** 2 + tr.state[:, 3] ** 2) + biped.mass_kg * G * tr.state[:, 1]
+    e[stance] = dynamics.stance_energy(*tr.state[stance].T, tr.cop_x_m[stance], leg.L0, leg.K, biped.mass_kg, G)
+    assert np.max(np.abs(e - energy)) / energy < 1e-8
+
+
+def test_grid_matches_single_runs(sprinter, paper_start):
+    K = [1.2e4, 1.69e4, 2.5e4]
+    D = [0.0, 8.77, 400.0, 1200.0]
+    times, codes = sprint_time_grid(sprinter, paper_start, K, D)
+    for i, k in enumerate(K):
+        for j, d in enumerate(D):
+            r = simulate_sprint(sprinter.with_blade(K=k, D=d), paper_start)
+            assert codes[i, j] == r.outcome_code
+            if r.finished:
+                assert times[i, j] == r.sprint_time_s
+            else:
+                assert math.isnan(times[i, j])
+
+
+def test_trajectory_resamples_the_same_motion(sprinter, paper_start):
+    res = simulate_sprint(sprinter, paper_start)
+    tr = res.trajectory()
+    assert np.all(np.diff(tr.t_s) >= 0)
+    assert tr.state[-1, 0] == pytest.approx(paper_start.x_m + 100.0, abs=1e-9)
+    # Every stance sample has the leg in compression (F <= 0), and flight samples have F = 0.
+    stance = tr.leg >= 0
+    assert np.all(tr.force_n[stance] <= 1e-5)
+    assert np.all(tr.force_n[~stance] == 0)
+    for i in range(len(res.steps)):
+        k = np.searchsorted(tr.t_s, res.steps.t_liftoff_s[i])
+        np.testing.assert_allclose(tr.state[k], res.steps.liftoff_state[i], atol=1e-9)
