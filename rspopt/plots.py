@@ -17,6 +17,7 @@ __all__ = [
     "com_paths",
     "com_height_over_time",
     "parameter_trend",
+    "force_fit",
 ]
 
 
@@ -104,4 +105,27 @@ def parameter_trend(
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    return fig
+
+
+def force_fit(stances: Sequence, L0: float, K: float, D: float, *, title: str = "Eq. 1 force fit"):
+    """Measured leg-axis force against the identified spring-damper (left: over leg length,
+    right: over stance time), one line per stance."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for i, s in enumerate(stances):
+        model = K * (s.length_m - L0) + D * s.length_rate_m_per_s
+        color = plt.cm.viridis(i / max(1, len(stances) - 1))
+        a1.plot(s.length_m, -s.force_n / 1e3, ".", ms=2, color=color, alpha=0.5)
+        a1.plot(s.length_m, -model / 1e3, "-", lw=0.8, color=color)
+        tt = s.t_s - s.t_s[0]
+        a2.plot(tt, -s.force_n / 1e3, "-", lw=0.8, color=color, alpha=0.6)
+        a2.plot(tt, -model / 1e3, "--", lw=0.8, color=color)
+    a1.set_xlabel("leg length L (m)")
+    a1.set_ylabel("leg compression force -F (kN)")
+    a1.set_title("dots: measured, lines: K (L - L0) + D dL/dt", fontsize=9)
+    a2.set_xlabel("time from touchdown (s)")
+    a2.set_ylabel("-F (kN)")
+    a2.set_title("solid: measured, dashed: model", fontsize=9)
+    fig.suptitle(title)
+    fig.tight_layout()
     return fig

@@ -25,15 +25,17 @@ from __future__ import annotations
 
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Union
 
 import numpy as np
 
 from .errors import InputError
+from .identify import IdentifyBounds
 from .params import Biped, LegParams, Subject, paper_subject, table1
 from .simulate import InitialState, SimulationSettings
+from .synthetic import SyntheticConfig
 from .tomlcheck import REQUIRED, Table
 
 __all__ = [
@@ -109,18 +111,20 @@ class ForwardStudy:
 class IdentifyStudy:
     """Eq. 1 identification on a synthetic dataset made from known legs (recovered vs true).
 
-    Sections: ``[legs]`` are the *true* legs; ``[synthetic]`` (options of
-    :class:`rspopt.synthetic.SyntheticConfig`), ``[identify]`` (bootstrap, seed, bounds).
+    Sections: ``[legs]`` are the *true* legs (the ``recording`` key of ``[synthetic]`` is then
+    only a default); ``[synthetic]`` (fields of :class:`rspopt.synthetic.SyntheticConfig`: noise,
+    mismatch, rates, seed), ``[identify]`` (``bootstrap`` replicates, ``seed``, and
+    ``[identify.bounds]`` with ``L0``, ``K``, ``D`` as ``[lower, upper]``).
     """
 
     name: str
     description: str
     subject: Subject
     biped: Biped
-    synthetic: dict
+    synthetic: SyntheticConfig
     bootstrap: int
     seed: int
-    bounds: dict
+    bounds: IdentifyBounds
     source: str
     resolved: dict = field(repr=False, compare=False)
     kind: str = "identify"
@@ -282,26 +286,30 @@ def _parse_forward(top: Table, name: str, description: str, subject: Subject, bi
 
 def _parse_identify(top: Table, name: str, description: str, subject: Subject, biped: Biped) -> IdentifyStudy:
     syn = top.table("synthetic", {})
-    synthetic = dict(syn.raw)
-    for k in synthetic:
-        syn.has(k)  # validated against SyntheticConfig when the study runs
-    syn.done()
+    for key in syn.raw:
+        syn.has(key)  # SyntheticConfig.from_mapping names unknown keys itself
+    synthetic = SyntheticConfig.from_mapping(syn.raw, file=top.file, prefix=syn.prefix)
     it = top.table("identify", {})
     bootstrap = it.int("bootstrap", 200, ge=0, le=100_000)
     seed = it.int("seed", 0, ge=0)
     bt = it.table("bounds", {})
-    bounds = {}
-    for key in ("L0", "K", "D"):
+    given = {}
+    for key, field_name in (("L0", "L0_m"), ("K", "K_n_per_m"), ("D", "D_ns_per_m")):
         if bt.has(key):
-            lohi = bt.floats(key, min_len=2)
-            if len(lohi) != 2 or lohi[0] >= lohi[1]:
-                raise bt.error(key, "must be [lower, upper] with lower < upper", list(lohi))
-            bounds[key] = lohi
+            given[field_name] = bt.floats(key, min_len=2)
     bt.done()
     it.done()
+    try:
+        bounds = IdentifyBounds(**given)
+    except InputError as err:
+        names = {"bounds.L0_m": "L0", "bounds.K_n_per_m": "K", "bounds.D_ns_per_m": "D"}
+        key = names.get(err.field or "", "")
+        raise InputError(err.reason, file=top.file, field=bt.path(key) if key else bt.prefix,
+                         **({"value": err.value} if err.has_value else {})) from None
     resolved = _resolved_common(name, "identify", description, subject, biped)
-    resolved["synthetic"] = synthetic
-    resolved["identify"] = {"bootstrap": bootstrap, "seed": seed, "bounds": {k: list(v) for k, v in bounds.items()}}
+    resolved["synthetic"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(synthetic).items()}
+    resolved["identify"] = {"bootstrap": bootstrap, "seed": seed,
+                            "bounds": {"L0": list(bounds.L0_m), "K": list(bounds.K_n_per_m), "D": list(bounds.D_ns_per_m)}}
     return IdentifyStudy(name, description, subject, biped, synthetic, bootstrap, seed, bounds, top.file, resolved)
 
 

@@ -15,12 +15,14 @@ from typing import Callable
 import numpy as np
 
 from . import plots
+from .identify import identify_legs
 from .params import table1
 from .problem import ForwardStudy, IdentifyStudy, Study
 from .runfolder import RunFolder
 from .simulate import OUTCOMES, simulate_sprint, sprint_time_grid
+from .synthetic import synthetic_dataset
 
-__all__ = ["run_study", "run_forward", "Progress"]
+__all__ = ["run_study", "run_forward", "run_identify", "Progress"]
 
 Progress = Callable[[str], None]
 """A callable that receives one line of progress text."""
@@ -133,8 +135,46 @@ def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = _qu
 
 
 def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = _quiet) -> dict:
-    """Eq. 1 identification on a synthetic dataset: recovered vs true legs."""
-    raise NotImplementedError("identification studies arrive with rspopt.identify")
+    """Eq. 1 identification on a synthetic dataset made from known legs: recovered vs true.
+
+    Summary keys
+    ------------
+    legs : {leg: LegFit fields}
+        Identified L0 (m), K (N/m), D (N s/m), H0 (m), theta0 (rad), bootstrap SD and 95 % CI,
+        per-stance force error (%) mean and SD, Ipopt status, closed-form cross-check.
+    truth : {leg: {L0, K, D, H0, theta0}}
+        The legs the data were made from (before noise and model mismatch).
+    recovered_vs_true : {leg: {param: relative error}}
+        (identified - true) / |true| for L0, K, D, H0, theta0.
+    paper_force_error_pct : [mean, SD]
+        What the paper reports for the Sprinter 1E90 recording, for comparison.
+    synthetic : the dataset's configuration.
+    """
+    progress(f"making {2 * study.synthetic.n_stances_per_leg} synthetic stances")
+    data = synthetic_dataset(study.synthetic, biped=study.biped)
+    progress("identifying L0, K, D per leg (Ipopt) with a bootstrap over stances")
+    fits = identify_legs(data.stances, bounds=study.bounds, bootstrap=study.bootstrap, seed=study.seed)
+    summary: dict = {"legs": {}, "truth": {}, "recovered_vs_true": {}, "messages": []}
+    for leg, fit in fits.items():
+        truth = study.biped.leg(leg).as_dict()
+        found = fit.as_dict()
+        summary["legs"][leg] = found
+        summary["truth"][leg] = truth
+        summary["recovered_vs_true"][leg] = {k: (found[k] - v) / abs(v) for k, v in truth.items()}
+        if not fit.success:
+            summary["messages"].append(f"{leg} leg: Ipopt did not converge ({fit.status})")
+        stances = data.stances_of(leg)
+        out.save_figure(plots.force_fit(stances, fit.L0, fit.K, fit.D,
+                                        title=f"Eq. 1 fit, {leg} leg: K {fit.K / 1e3:.2f} kN/m, D {fit.D:.1f} N s/m, "
+                                              f"L0 {fit.L0:.3f} m"),
+                        f"force_fit_{leg}.png")
+        out.write_npz(f"stances/{leg}.npz", **{
+            f"{i}_{name}": getattr(s, name) for i, s in enumerate(stances)
+            for name in ("t_s", "length_m", "length_rate_m_per_s", "force_n", "com_m", "cop_m", "grf_n")})
+    summary["paper_force_error_pct"] = list(table1()["sprinter_1e90"].paper_force_error_pct)
+    summary["synthetic"] = study.resolved["synthetic"]
+    summary["success"] = all(f.success for f in fits.values())
+    return summary
 
 
 RUNNERS = {"forward": run_forward, "identify": run_identify}
