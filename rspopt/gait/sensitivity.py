@@ -1,0 +1,301 @@
+"""Sensitivity of an NLP's optimum to its parameters, by the implicit-function theorem on the KKT system.
+
+Generic over any NLP written as
+
+    min_x f(x, p)  s.t.  lbg <= g(x, p) <= ubg,  lbx <= x <= ubx
+
+with CasADi symbols (SX or MX) and numeric bounds (:class:`ParametricNLP`). A bound that should
+depend on a parameter is written as a row of ``g`` (the sprint co-design writes its K and D
+bounds and its force and compression limits that way), so its sensitivity is that of ``p``.
+
+At a solution ``(x*, lam_g*, lam_x*)`` returned by Ipopt (CasADi's sign convention: a positive
+multiplier presses on the upper bound, ``grad f + J_g' lam_g + lam_x = 0``) the active set is
+the equality rows, the inequality rows with a nonzero multiplier and the variable bounds with a
+nonzero multiplier. Differentiating stationarity and the active constraints gives
+
+    [ H     J_A' ] [ dx/dp     ]     [ d(grad_x L)/dp ]
+    [ J_A   0    ] [ dlam_A/dp ] = - [ d g_A / dp     ]
+
+with ``H`` the Hessian of the Lagrangian ``L = f + lam_g' g`` and ``J_A`` the Jacobian of the
+active rows (an active variable bound is a row of the identity, with zero right-hand side). The
+derivative of the optimal objective is the envelope theorem, ``df*/dp = dL/dp`` at fixed ``x``.
+A constraint that sits on its bound with a (numerically) zero multiplier is *weakly active*: the
+derivative is then one-sided and :attr:`NLPSensitivity.weakly_active` lists it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import InputError, SolverFailure
+
+__all__ = [
+    "ParametricNLP",
+    "ParametricSolution",
+    "NLPSensitivity",
+    "ParametricSolver",
+    "optimum_sensitivity",
+    "finite_difference_sensitivity",
+]
+
+_IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass(frozen=True)
+class ParametricNLP:
+    """An NLP with parameters: ``min f(x, p) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx``.
+
+    Attributes
+    ----------
+    x, p:
+        Decision variables and parameters (CasADi SX or MX column symbols).
+    f, g:
+        Objective (scalar) and constraints (column), expressions of ``x`` and ``p``.
+    lbx, ubx, lbg, ubg:
+        Numeric bounds (``-inf``/``inf`` where absent; ``lbg == ubg`` for equalities).
+    x0:
+        Default initial guess.
+    """
+
+    x: Any
+    p: Any
+    f: Any
+    g: Any
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    x0: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        nx, ng = self.x.numel(), self.g.numel()
+        for name, n in (("lbx", nx), ("ubx", nx), ("lbg", ng), ("ubg", ng)):
+            arr = np.asarray(getattr(self, name), dtype=float).ravel()
+            if arr.shape != (n,):
+                raise InputError(f"must have {n} entries", field=f"nlp.{name}", value=arr.shape)
+            object.__setattr__(self, name, arr)
+        if self.f.numel() != 1:
+            raise InputError("the objective must be a scalar", field="nlp.f", value=self.f.shape)
+        if self.x0 is not None:
+            object.__setattr__(self, "x0", np.asarray(self.x0, dtype=float).ravel())
+
+    @classmethod
+    def of(cls, nlp: Any) -> "ParametricNLP":
+        """Wrap any object with ``x, p, f, g, lbx, ubx, lbg, ubg`` (and optionally ``x0``) attributes."""
+        return cls(nlp.x, nlp.p, nlp.f, nlp.g, nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, getattr(nlp, "x0", None))
+
+
+@dataclass(frozen=True)
+class ParametricSolution:
+    """One Ipopt solve of a :class:`ParametricNLP` at a parameter value.
+
+    Attributes
+    ----------
+    success, status, iterations, solve_time_s:
+        Ipopt's verdict, ``return_status``, iteration count and wall time (s).
+    p, x, lam_g, lam_x, g:
+        Parameter value, primal solution, multipliers and constraint values.
+    f:
+        Optimal objective.
+    """
+
+    success: bool
+    status: str
+    iterations: int
+    solve_time_s: float
+    p: np.ndarray
+    f: float
+    x: np.ndarray = field(repr=False)
+    lam_g: np.ndarray = field(repr=False)
+    lam_x: np.ndarray = field(repr=False)
+    g: np.ndarray = field(repr=False)
+
+    def require_success(self) -> "ParametricSolution":
+        """Return ``self`` if Ipopt succeeded, else raise :class:`SolverFailure`."""
+        if not self.success:
+            raise SolverFailure(self.status, f"parametric NLP solve failed after {self.iterations} iterations")
+        return self
+
+
+class ParametricSolver:
+    """An Ipopt solver built once for a :class:`ParametricNLP` and re-solved at many ``p``.
+
+    Parameters
+    ----------
+    nlp:
+        The problem.
+    ipopt:
+        Extra Ipopt options (``tol`` 1e-12 by default: finite differences need tight solves).
+    expand:
+        Expand MX to SX.
+    """
+
+    def __init__(self, nlp: ParametricNLP, *, ipopt: dict | None = None, expand: bool = False) -> None:
+        self.nlp = nlp
+        opts = {"tol": 1e-12, "print_level": 0, "sb": "yes", "max_iter": 500}
+        opts.update(ipopt or {})
+        self._solver = ca.nlpsol("parametric", "ipopt", {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g},
+                                 {"ipopt": opts, "print_time": False, "expand": expand})
+
+    def solve(self, p: Sequence[float], *, x0: np.ndarray | None = None, lam_g0: np.ndarray | None = None,
+              lam_x0: np.ndarray | None = None) -> ParametricSolution:
+        """Solve at ``p`` from ``x0`` (default: the NLP's ``x0``), optionally warm-started multipliers."""
+        nlp = self.nlp
+        x0 = nlp.x0 if x0 is None else x0
+        if x0 is None:
+            raise InputError("an initial guess is needed", field="x0")
+        args = dict(x0=x0, p=np.asarray(p, dtype=float), lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+        if lam_g0 is not None:
+            args["lam_g0"] = lam_g0
+        if lam_x0 is not None:
+            args["lam_x0"] = lam_x0
+        t0 = time.perf_counter()
+        out = self._solver(**args)
+        dt = time.perf_counter() - t0
+        st = self._solver.stats()
+        status = str(st.get("return_status", "unknown"))
+        return ParametricSolution(
+            success=status in _IPOPT_SUCCESS, status=status, iterations=int(st.get("iter_count", -1)),
+            solve_time_s=dt, p=np.asarray(p, dtype=float).copy(), f=float(out["f"]),
+            x=np.array(out["x"]).ravel(), lam_g=np.array(out["lam_g"]).ravel(),
+            lam_x=np.array(out["lam_x"]).ravel(), g=np.array(out["g"]).ravel(),
+        )
+
+
+@dataclass(frozen=True)
+class NLPSensitivity:
+    """Derivatives of an optimum with respect to the NLP parameters.
+
+    Attributes
+    ----------
+    p:
+        Parameter value at which they hold.
+    f:
+        Optimal objective there.
+    df_dp:
+        ``(n_p,)`` derivative of the optimal objective (envelope theorem).
+    df_dp_chain:
+        The same by the chain rule through ``dx/dp``: agreement with ``df_dp`` checks the KKT solve.
+    dx_dp:
+        ``(n_x, n_p)`` derivative of the optimal decision variables.
+    active_constraints, active_bounds:
+        Indices of the active rows of ``g`` and of the active variable bounds.
+    weakly_active:
+        Indices of inequality rows on their bound with a zero multiplier (derivatives one-sided).
+    kkt_residual:
+        Relative residual of the linear KKT solve.
+    """
+
+    p: np.ndarray
+    f: float
+    df_dp: np.ndarray
+    df_dp_chain: np.ndarray
+    dx_dp: np.ndarray = field(repr=False)
+    active_constraints: np.ndarray = field(repr=False)
+    active_bounds: np.ndarray = field(repr=False)
+    weakly_active: np.ndarray = field(repr=False)
+    kkt_residual: float = 0.0
+
+
+def _kkt_function(nlp: ParametricNLP) -> ca.Function:
+    lam = type(nlp.x).sym("lam_g", nlp.g.numel())
+    lag = nlp.f + ca.dot(lam, nlp.g)
+    gx = ca.gradient(lag, nlp.x)
+    H = ca.jacobian(gx, nlp.x)
+    return ca.Function(
+        "kkt", [nlp.x, nlp.p, lam],
+        [H, ca.jacobian(gx, nlp.p), ca.jacobian(nlp.g, nlp.x), ca.jacobian(nlp.g, nlp.p),
+         ca.gradient(nlp.f, nlp.x), ca.jacobian(nlp.f, nlp.p), ca.jacobian(lag, nlp.p), nlp.g],
+    )
+
+
+def _sparse(m: ca.DM) -> sp.csc_matrix:
+    return sp.csc_matrix(m.sparse()) if m.numel() else sp.csc_matrix(m.shape)
+
+
+def optimum_sensitivity(
+    nlp: ParametricNLP,
+    solution: ParametricSolution,
+    *,
+    multiplier_tol: float = 1e-9,
+    primal_tol: float = 1e-7,
+) -> NLPSensitivity:
+    """Parametric sensitivities of a (successful) solution, with active-set handling.
+
+    Parameters
+    ----------
+    nlp:
+        The problem.
+    solution:
+        A successful solve at ``solution.p`` (a failed one raises :class:`SolverFailure`).
+    multiplier_tol:
+        A multiplier larger in magnitude than this marks a row or bound as active.
+    primal_tol:
+        A row within this of its bound with a smaller multiplier is reported as weakly active.
+
+    Examples
+    --------
+    >>> x = ca.SX.sym("x"); p = ca.SX.sym("p")
+    >>> nlp = ParametricNLP(x, p, (x - p) ** 2, x, [-np.inf], [np.inf], [-np.inf], [1.0], x0=np.zeros(1))
+    >>> sol = ParametricSolver(nlp).solve([3.0])          # x* = 1 (constraint active)
+    >>> round(float(optimum_sensitivity(nlp, sol).df_dp[0]), 9)   # d/dp (1 - p)^2 = 2 (p - 1)
+    4.0
+    """
+    solution.require_success()
+    x, p, lam_g, lam_x = solution.x, solution.p, solution.lam_g, solution.lam_x
+    H, Hxp, J, Jp, gfx, gfp, glp, gv = _kkt_function(nlp)(x, p, lam_g)
+    H, Hxp, J, Jp = _sparse(H), _sparse(Hxp), _sparse(J), _sparse(Jp)
+    gv = np.array(gv).ravel()
+    eq = nlp.lbg == nlp.ubg
+    act_g = np.nonzero(eq | (np.abs(lam_g) > multiplier_tol))[0]
+    slack = np.minimum(np.abs(gv - nlp.lbg), np.abs(nlp.ubg - gv))
+    weak = np.nonzero(~eq & (np.abs(lam_g) <= multiplier_tol) & (slack < primal_tol))[0]
+    fixed = nlp.lbx == nlp.ubx
+    act_x = np.nonzero(fixed | (np.abs(lam_x) > multiplier_tol))[0]
+    nx, npar = x.size, p.size
+    E = sp.csc_matrix((np.ones(act_x.size), (np.arange(act_x.size), act_x)), shape=(act_x.size, nx))
+    JA = J[act_g, :]
+    A = sp.bmat([[JA], [E]], format="csc") if (act_g.size + act_x.size) else sp.csc_matrix((0, nx))
+    K = sp.bmat([[H, A.T], [A, None]], format="csc") if A.shape[0] else H.tocsc()
+    rhs = -np.vstack([Hxp.toarray(), Jp[act_g, :].toarray(), np.zeros((act_x.size, npar))])
+    lu = spla.splu(K)
+    sol = lu.solve(rhs)
+    res = np.linalg.norm(K @ sol - rhs) / max(np.linalg.norm(rhs), 1e-300)
+    dx = sol[:nx, :]
+    df_env = np.array(glp).ravel()
+    df_chain = np.array(gfp).ravel() + np.array(gfx).ravel() @ dx
+    return NLPSensitivity(
+        p=p.copy(), f=solution.f, df_dp=df_env, df_dp_chain=df_chain, dx_dp=dx,
+        active_constraints=act_g, active_bounds=act_x, weakly_active=weak, kkt_residual=float(res),
+    )
+
+
+def finite_difference_sensitivity(
+    solver: ParametricSolver,
+    solution: ParametricSolution,
+    index: int,
+    *,
+    relative_step: float = 1e-4,
+    absolute_step: float | None = None,
+) -> tuple[float, np.ndarray]:
+    """Central finite differences of the optimum in parameter ``index``: ``(df*/dp_i, dx*/dp_i)``.
+
+    Both neighbours are warm-started from ``solution``; a failed neighbour raises
+    :class:`SolverFailure` (a derivative from a failed solve would be meaningless).
+    """
+    p0 = solution.p
+    h = absolute_step if absolute_step is not None else relative_step * max(abs(p0[index]), 1.0)
+    out = []
+    for sgn in (1.0, -1.0):
+        p = p0.copy()
+        p[index] += sgn * h
+        s = solver.solve(p, x0=solution.x, lam_g0=solution.lam_g, lam_x0=solution.lam_x).require_success()
+        out.append(s)
+    return (out[0].f - out[1].f) / (2 * h), (out[0].x - out[1].x) / (2 * h)

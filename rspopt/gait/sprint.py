@@ -1,0 +1,745 @@
+"""The paper's own question as one NLP: the blade K and D that minimise the 100 m sprint time.
+
+The whole sprint from a given start is one multiple-shooting trajectory of all its steps under
+the paper's control law (touchdown when the COM falls to ``H0`` of the leg due, foot placed at
+``x + y / tan(theta0)``, liftoff when the leg force reaches zero, ballistic flight; ``H0`` and
+``theta0`` fixed). The hybrid sequence is fixed from the forward simulation used as initial
+guess (:class:`SprintSchedule`): which leg each stance uses, after which stances a real flight
+follows (the COM lifts off above the next leg's ``H0``) and which ones touch down at once (it
+lifts off below it, so the pseudo-code lands the next leg immediately), and whether the finish
+line falls in the last stance or in the flight after it. The last phase ends at the finish line.
+
+Transcription (:class:`SprintDiscretisation`): every stance has a free duration ``T_i`` split
+into ``intervals_per_stance`` shooting intervals of ``rk4_steps_per_interval`` classical RK4
+steps each (:func:`rspopt.gait.integrators.stance_interval`, the one definition of the
+dynamics); flights are exact (one node, :func:`rspopt.gait.integrators.ballistic`). The leg
+force is constrained ``<= 0`` at every RK4 step of a stance but its last (so the liftoff is the
+first sign change on the RK4 grid, as in the simulator) and ``= 0`` at its end. Schedule validity
+is a set of constraints (liftoff height above or below the next ``H0``, descending touchdown,
+finish inside the last phase), so the NLP optimises over the designs for which its schedule is
+the one the simulator would take, and :attr:`SprintSolution.on_schedule_boundary` says when one
+of them binds.
+
+A fact worth knowing (measured, see the report): under the pseudo-code as written the sprint
+time is a *discontinuous* function of K and D: when a liftoff height crosses the next leg's
+``H0`` the next touchdown switches between "at once" and "after a flight up and down", a jump in
+the touchdown velocity. Within one schedule it is smooth, which is what this NLP optimises; the
+optimum may therefore sit on a schedule boundary, which the solution reports.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import casadi as ca
+import numpy as np
+
+from ..errors import InputError, SolverFailure
+from ..params import GRAVITY_M_PER_S2, Biped
+from ..simulate import InitialState, SimulationSettings, SprintResult, simulate_sprint
+from ..dynamics import stance_rhs_function
+from .integrators import ballistic, stance_interval
+
+__all__ = [
+    "SprintSchedule",
+    "SprintDiscretisation",
+    "SprintCodesignProblem",
+    "SprintSolverSettings",
+    "SprintNLP",
+    "SprintSolution",
+    "build_sprint_nlp",
+    "solve_sprint_codesign",
+    "PARAMETER_NAMES",
+]
+
+LEGS = ("prosthetic", "intact")
+
+# Decision-variable scales: Ipopt sees K in 1e4 N/m and D in 10 N s/m, both O(1).
+_K_SCALE = 1.0e4
+_D_SCALE = 10.0
+# Force and compression limits are written in kN and m so that their rows are O(1).
+_F_SCALE = 1.0e3
+
+PARAMETER_NAMES = (
+    "mass_kg",
+    "intact_K_n_per_m",
+    "intact_D_ns_per_m",
+    "prosthetic_theta0_rad",
+    "intact_theta0_rad",
+    "K_min_n_per_m",
+    "K_max_n_per_m",
+    "D_min_ns_per_m",
+    "D_max_ns_per_m",
+    "max_blade_force_n",
+    "max_blade_compression_m",
+)
+"""Names of the NLP parameters ``p`` of :func:`build_sprint_nlp`, in order (sensitivity targets)."""
+
+
+@dataclass(frozen=True)
+class SprintSchedule:
+    """The hybrid sequence of a sprint, fixed for the NLP.
+
+    Attributes
+    ----------
+    legs:
+        Leg of each stance, in order.
+    flight_after:
+        For each stance but the last, True if a ballistic flight follows it (liftoff above the
+        next leg's ``H0``), False if the next leg touches down at once (liftoff below it).
+    initial_flight:
+        True if the start is in flight above the first leg's ``H0``.
+    finish_in_stance:
+        True if the finish line is crossed during the last stance, False if in the flight after it.
+    """
+
+    legs: tuple[str, ...]
+    flight_after: tuple[bool, ...]
+    initial_flight: bool
+    finish_in_stance: bool
+
+    def __post_init__(self) -> None:
+        if len(self.legs) < 1:
+            raise InputError("a sprint needs at least one stance", field="schedule.legs", value=self.legs)
+        if len(self.flight_after) != len(self.legs) - 1:
+            raise InputError("flight_after needs one entry per stance but the last", field="schedule.flight_after",
+                             value=len(self.flight_after))
+        for i, leg in enumerate(self.legs):
+            if leg not in LEGS:
+                raise InputError('must be "prosthetic" or "intact"', field=f"schedule.legs[{i}]", value=leg)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of stances."""
+        return len(self.legs)
+
+    @classmethod
+    def from_simulation(cls, res: SprintResult) -> "SprintSchedule":
+        """The schedule a finished forward simulation took; a fall or a stop is an :class:`InputError`."""
+        if not res.finished:
+            raise InputError(f"the forward simulation used as initial guess did not finish ({res.outcome})",
+                             field="initial_guess", value=res.outcome)
+        st = res.steps
+        h0 = {leg: res.biped.leg(leg).H0 for leg in LEGS}
+        # The simulator's own rule: a flight follows when the liftoff height is >= the next H0.
+        flight_after = tuple(bool(st.liftoff_state[i, 1] >= h0[st.leg[i + 1]]) for i in range(len(st) - 1))
+        return cls(
+            legs=tuple(st.leg),
+            flight_after=flight_after,
+            initial_flight=bool(st.t_touchdown_s[0] > 0.0),
+            finish_in_stance=bool(res.end_time_s <= st.t_liftoff_s[-1]),
+        )
+
+
+@dataclass(frozen=True)
+class SprintDiscretisation:
+    """How each stance is transcribed.
+
+    Attributes
+    ----------
+    intervals_per_stance:
+        Shooting intervals per stance (nodes with free states).
+    rk4_steps_per_interval:
+        Classical RK4 steps per interval. The RK4 step is ``T_i / (intervals * steps)``; at about
+        the simulator's 5e-4 s (e.g. 10 x 20 for stances of up to 0.1 s) the NLP's sprint time
+        matches :func:`rspopt.simulate.simulate_sprint` to about 1e-7 s.
+    """
+
+    intervals_per_stance: int = 10
+    rk4_steps_per_interval: int = 20
+
+    def __post_init__(self) -> None:
+        for name in ("intervals_per_stance", "rk4_steps_per_interval"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InputError("must be an integer >= 1", field=f"discretisation.{name}", value=v)
+
+    @property
+    def steps_per_stance(self) -> int:
+        """RK4 steps per stance."""
+        return self.intervals_per_stance * self.rk4_steps_per_interval
+
+
+@dataclass(frozen=True)
+class SprintCodesignProblem:
+    """What to solve: the blade (prosthetic K, D) that minimises the sprint time.
+
+    Attributes
+    ----------
+    biped:
+        The athlete; its prosthetic K and D are the initial guess.
+    initial:
+        Start state and first leg.
+    finish_distance_m:
+        Race distance on the COM from ``initial.x_m``, m.
+    stiffness_bounds_n_per_m:
+        ``(min, max)`` blade stiffness K, N/m.
+    damping_bounds_ns_per_m:
+        ``(min, max)`` blade damping D, N s/m.
+    max_blade_force_n:
+        Optional limit on the prosthetic leg's compressive force at every RK4 step, N.
+    max_blade_compression_m:
+        Optional limit on the prosthetic leg's compression ``L0 - L`` (blade deflection), m.
+    gravity_m_per_s2:
+        g, m/s^2.
+    """
+
+    biped: Biped
+    initial: InitialState
+    finish_distance_m: float = 100.0
+    stiffness_bounds_n_per_m: tuple[float, float] = (0.5 * 1.69e4, 2.0 * 1.69e4)
+    damping_bounds_ns_per_m: tuple[float, float] = (0.0, 100.0)
+    max_blade_force_n: float | None = None
+    max_blade_compression_m: float | None = None
+    gravity_m_per_s2: float = GRAVITY_M_PER_S2
+
+    def __post_init__(self) -> None:
+        for name in ("stiffness_bounds_n_per_m", "damping_bounds_ns_per_m"):
+            lo, hi = (float(v) for v in getattr(self, name))
+            if not (math.isfinite(lo) and math.isfinite(hi)) or not hi > lo:
+                raise InputError("bounds must be finite with max > min", field=f"design.{name}", value=(lo, hi))
+            object.__setattr__(self, name, (lo, hi))
+        if self.stiffness_bounds_n_per_m[0] <= 0:
+            raise InputError("stiffness must stay > 0 N/m", field="design.stiffness_bounds_n_per_m",
+                             value=self.stiffness_bounds_n_per_m)
+        for name in ("finish_distance_m", "gravity_m_per_s2"):
+            v = getattr(self, name)
+            if not math.isfinite(v) or v <= 0:
+                raise InputError("must be a positive number", field=name, value=v)
+        for name in ("max_blade_force_n", "max_blade_compression_m"):
+            v = getattr(self, name)
+            if v is not None and (not math.isfinite(v) or v <= 0):
+                raise InputError("must be a positive number or absent", field=f"constraints.{name}", value=v)
+
+    def parameter_values(self) -> np.ndarray:
+        """Numeric NLP parameters ``p`` in the order of :data:`PARAMETER_NAMES` (unused limits are 0)."""
+        b = self.biped
+        return np.array([
+            b.mass_kg, b.intact.K, b.intact.D, b.prosthetic.theta0, b.intact.theta0,
+            *self.stiffness_bounds_n_per_m, *self.damping_bounds_ns_per_m,
+            self.max_blade_force_n or 0.0, self.max_blade_compression_m or 0.0,
+        ])
+
+
+@dataclass(frozen=True)
+class SprintSolverSettings:
+    """How to solve.
+
+    Attributes
+    ----------
+    discretisation:
+        Stance transcription.
+    tol:
+        Ipopt ``tol``.
+    max_iter:
+        Ipopt ``max_iter``.
+    print_level:
+        Ipopt ``print_level`` (0 silent).
+    expand:
+        Expand the MX graph to SX before solving (faster evaluations, slower set-up).
+    simulation:
+        Settings of the forward simulations (initial guess and verification).
+    """
+
+    discretisation: SprintDiscretisation = field(default_factory=SprintDiscretisation)
+    tol: float = 1e-10
+    max_iter: int = 300
+    print_level: int = 0
+    expand: bool = False
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+
+
+@dataclass(frozen=True)
+class SprintNLP:
+    """The transcribed NLP in the generic form ``min f(x, p) s.t. lbg <= g(x, p) <= ubg, lbx <= x <= ubx``.
+
+    Attributes
+    ----------
+    x, p, f, g:
+        CasADi MX symbols and expressions.
+    lbx, ubx, lbg, ubg:
+        Numeric bounds.
+    x0:
+        Initial guess (from the forward simulation).
+    p0:
+        Parameter values of the problem.
+    schedule:
+        The fixed hybrid sequence.
+    index_K, index_D:
+        Positions of the scaled blade K and D in ``x`` (``K = x[index_K] * 1e4``, ``D = x[index_D] * 10``).
+    scale_K, scale_D:
+        The scales of those entries.
+    validity_rows:
+        Rows of ``g`` that keep the schedule the simulator's (their activity is reported).
+    design_rows:
+        Rows of ``g`` of the blade bounds and the optional force/compression limits.
+    outputs:
+        ``casadi.Function`` ``(x, p) -> (sprint_time, durations, blade_peak_force, blade_max_compression)``.
+    """
+
+    x: ca.MX
+    p: ca.MX
+    f: ca.MX
+    g: ca.MX
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    x0: np.ndarray
+    p0: np.ndarray
+    schedule: SprintSchedule
+    index_K: int
+    index_D: int
+    scale_K: float
+    scale_D: float
+    validity_rows: np.ndarray
+    design_rows: np.ndarray
+    outputs: ca.Function = field(repr=False)
+
+
+@dataclass(frozen=True)
+class SprintSolution:
+    """Result of a sprint co-design solve: honest about the solver and checked by re-simulation.
+
+    Attributes
+    ----------
+    success:
+        Ipopt reported success (``Solve_Succeeded`` or ``Solved_To_Acceptable_Level``) *and* the
+        constraint violation is within tolerance.
+    status:
+        Ipopt's ``return_status``.
+    iterations:
+        Ipopt iterations.
+    constraint_violation:
+        Largest violation of ``g`` and ``x`` bounds at the returned point (scaled units).
+    solve_time_s:
+        Wall time of the Ipopt solve, s (set-up excluded; see ``build_time_s``).
+    build_time_s:
+        Wall time to build the NLP and solver, s.
+    sprint_time_s:
+        The objective: time for the COM to cover the race distance, s.
+    K_n_per_m, D_ns_per_m:
+        Blade stiffness and damping at the solution.
+    stance_time_s, flight_time_s:
+        Durations of the stances and of the flights between them, s (0 for an immediate touchdown).
+    blade_peak_force_n, blade_max_compression_m:
+        Largest compressive prosthetic leg force and compression on the RK4 grid.
+    on_schedule_boundary:
+        True if a schedule-validity constraint binds: the optimum may continue on a neighbouring
+        schedule (the sprint time jumps there).
+    active_design:
+        Names of the active design bounds and limits (``"K_min"``, ``"max_blade_compression"``, ...).
+    simulated_sprint_time_s:
+        :func:`rspopt.simulate.simulate_sprint` at the returned K, D (NaN if it did not finish).
+    simulated_schedule_matches:
+        The re-simulation took the NLP's schedule.
+    schedule:
+        The schedule of the NLP.
+    x, lam_g, lam_x:
+        Primal solution and multipliers (for warm starts and sensitivities).
+    nlp:
+        The transcribed NLP (for :mod:`rspopt.gait.sensitivity`).
+    """
+
+    success: bool
+    status: str
+    iterations: int
+    constraint_violation: float
+    solve_time_s: float
+    build_time_s: float
+    sprint_time_s: float
+    K_n_per_m: float
+    D_ns_per_m: float
+    stance_time_s: np.ndarray
+    flight_time_s: np.ndarray
+    blade_peak_force_n: float
+    blade_max_compression_m: float
+    on_schedule_boundary: bool
+    active_design: tuple[str, ...]
+    simulated_sprint_time_s: float
+    simulated_schedule_matches: bool
+    schedule: SprintSchedule = field(repr=False)
+    x: np.ndarray = field(repr=False)
+    lam_g: np.ndarray = field(repr=False)
+    lam_x: np.ndarray = field(repr=False)
+    nlp: SprintNLP | None = field(default=None, repr=False, compare=False)
+
+    def require_success(self) -> "SprintSolution":
+        """Return ``self`` if the solve succeeded, else raise :class:`SolverFailure`."""
+        if not self.success:
+            raise SolverFailure(self.status, "sprint co-design NLP did not converge "
+                                f"(constraint violation {self.constraint_violation:.3g} after {self.iterations} iterations)")
+        return self
+
+
+def _stance_step_function(n_steps: int) -> ca.Function:
+    """One shooting interval: ``n_steps`` RK4 steps, with the leg force and length after each step.
+
+    Built by chaining the shared one-step integrator, so the scheme is exactly
+    :func:`rspopt.gait.integrators.stance_interval`.
+    """
+    step = stance_interval(1)
+    s0 = ca.SX.sym("s0", 4)
+    p = ca.SX.sym("p", 6)
+    T = ca.SX.sym("T")
+    s = s0
+    Fs, Ls = [], []
+    for _ in range(n_steps):
+        s, F, L = step(s, p, T / n_steps)
+        Fs.append(F)
+        Ls.append(L)
+    return ca.Function("interval", [s0, p, T], [s, ca.vertcat(*Fs), ca.vertcat(*Ls)])
+
+
+def build_sprint_nlp(
+    problem: SprintCodesignProblem,
+    schedule: SprintSchedule,
+    guess: SprintResult,
+    *,
+    discretisation: SprintDiscretisation | None = None,
+) -> SprintNLP:
+    """Transcribe the sprint co-design as a multiple-shooting NLP on a fixed ``schedule``.
+
+    ``guess`` is a finished forward simulation with that schedule (its stance durations and
+    touchdown states seed the nodes, integrated with the NLP's own scheme).
+    """
+    disc = discretisation or SprintDiscretisation()
+    M, n = disc.intervals_per_stance, disc.rk4_steps_per_interval
+    b = problem.biped
+    g_acc = problem.gravity_m_per_s2
+    N = schedule.n_steps
+    if len(guess.steps) != N:
+        raise InputError("the initial guess has a different number of steps than the schedule",
+                         field="initial_guess", value=len(guess.steps))
+    interval = _stance_step_function(n)
+    rhs = stance_rhs_function()
+
+    p = ca.MX.sym("p", len(PARAMETER_NAMES))
+    P = dict(zip(PARAMETER_NAMES, ca.vertsplit(p)))
+    mass = P["mass_kg"]
+    blocks: list[tuple[str, int]] = []
+    x_parts: list[ca.MX] = []
+    lbx: list[np.ndarray] = []
+    ubx: list[np.ndarray] = []
+
+    def var(name: str, size: int, lo: float, hi: float) -> ca.MX:
+        v = ca.MX.sym(name, size)
+        x_parts.append(v)
+        lbx.append(np.full(size, lo))
+        ubx.append(np.full(size, hi))
+        blocks.append((name, size))
+        return v
+
+    kd = var("KD", 2, -np.inf, np.inf)
+    K = kd[0] * _K_SCALE
+    D = kd[1] * _D_SCALE
+    legp = {
+        "prosthetic": (b.prosthetic.L0, K, D, b.prosthetic.H0, P["prosthetic_theta0_rad"]),
+        "intact": (b.intact.L0, P["intact_K_n_per_m"], P["intact_D_ns_per_m"], b.intact.H0, P["intact_theta0_rad"]),
+    }
+    T = var("T_stance", N, 1e-3, 2.0)
+    n_flights = sum(schedule.flight_after)
+    Tf = var("T_flight", n_flights, 0.0, 5.0)
+    Tfin = var("T_finish", 0 if schedule.finish_in_stance else 1, 0.0, 5.0)
+    # Node states: stance i has M+1 nodes; node 0 is free only after a real flight.
+    nodes: list[list[ca.MX]] = []
+    free_td: list[ca.MX | None] = []
+    for i in range(N):
+        td = var(f"S{i}_td", 4, -np.inf, np.inf) if (i > 0 and schedule.flight_after[i - 1]) else None
+        free_td.append(td)
+        inner = var(f"S{i}", 4 * (M - 1), -np.inf, np.inf)
+        nodes.append([td] + [inner[4 * j: 4 * j + 4] for j in range(M - 1)])
+    x = ca.vertcat(*x_parts)
+
+    g_rows: list[ca.MX] = []
+    lbg: list[float] = []
+    ubg: list[float] = []
+    tags: list[str] = []
+
+    def con(expr: ca.MX, lo: float, hi: float, tag: str) -> None:
+        expr = ca.vec(expr)
+        g_rows.append(expr)
+        lbg.extend([lo] * expr.numel())
+        ubg.extend([hi] * expr.numel())
+        tags.extend([tag] * expr.numel())
+
+    finish = problem.initial.x_m + problem.finish_distance_m
+    s_init = ca.DM(problem.initial.as_array())
+    first = legp[schedule.legs[0]]
+    if schedule.initial_flight:
+        # Closed-form time to fall to H0 from the given start (the descending root).
+        y0, vy0 = problem.initial.y_m, problem.initial.vy_m_per_s
+        t0 = (vy0 + math.sqrt(vy0 * vy0 + 2 * g_acc * (y0 - first[3]))) / g_acc
+    else:
+        t0 = 0.0
+    s_td = ballistic(s_init, t0, g_acc)
+
+    blade_F: list[ca.MX] = []
+    blade_c: list[ca.MX] = []
+    flight_k = 0
+    flight_times: list[ca.MX] = []
+    last_state = None
+    for i, leg in enumerate(schedule.legs):
+        L0, Ki, Di, H0, th = legp[leg]
+        if i > 0:
+            nxt_H0 = H0
+            if schedule.flight_after[i - 1]:
+                tf = Tf[flight_k]
+                flight_k += 1
+                land = ballistic(last_state, tf, g_acc)
+                con(free_td[i] - land, 0, 0, "flight continuity")
+                # Touchdown where the pseudo-code puts it: the COM falls to the new leg's H0 ...
+                con(free_td[i][1] - nxt_H0, 0, 0, "touchdown at H0")
+                # ... on the way down, after lifting off above H0 (else it would land at once).
+                con(free_td[i][3], -np.inf, 0, "validity: descending touchdown")
+                con(last_state[1] - nxt_H0, 0, np.inf, "validity: liftoff above next H0")
+                s_td = free_td[i]
+                flight_times.append(tf)
+            else:
+                # Liftoff below the next H0: the next leg lands at once, at the liftoff state.
+                con(last_state[1] - nxt_H0, -np.inf, 0, "validity: liftoff below next H0")
+                s_td = last_state
+                flight_times.append(ca.MX(0))
+        cop = s_td[0] + s_td[1] / ca.tan(th)
+        par = ca.vertcat(cop, L0, Ki, Di, mass, g_acc)
+        h = T[i] / M
+        starts = [s_td] + nodes[i][1:]
+        _, F_td, Ltd = rhs(s_td, par)
+        con(F_td / _F_SCALE, -np.inf, 0, "validity: leg pushes at touchdown")
+        Fs = [F_td]
+        Ls = [Ltd]
+        for j in range(M):
+            s_end, F_sub, L_sub = interval(starts[j], par, h)
+            if j < M - 1:
+                con(starts[j + 1] - s_end, 0, 0, "stance continuity")
+            else:
+                last_state = s_end
+            Fs.append(F_sub)
+            Ls.append(L_sub)
+        F_all = ca.vertcat(*Fs)
+        L_all = ca.vertcat(*Ls)
+        final = i == N - 1
+        if final and schedule.finish_in_stance:
+            # The last stance ends at the finish line, before its liftoff.
+            con(last_state[0] - finish, 0, 0, "finish in stance")
+            con(F_all / _F_SCALE, -np.inf, 0, "validity: no liftoff before the finish")
+            con(s_td[0] - finish, -np.inf, 0, "validity: finish not before the last touchdown")
+        else:
+            # Liftoff is the first sign change of F on the RK4 grid, and it ends the stance.
+            con(F_all[:-1] / _F_SCALE, -np.inf, 0, "validity: no earlier liftoff")
+            con(F_all[-1] / _F_SCALE, 0, 0, "liftoff at F = 0")
+        if leg == "prosthetic":
+            blade_F.append(-F_all)
+            blade_c.append(L0 - L_all)
+
+    if not schedule.finish_in_stance:
+        nxt = "intact" if schedule.legs[-1] == "prosthetic" else "prosthetic"
+        H0n = legp[nxt][3]
+        tfin = Tfin[0]
+        fin_state = ballistic(last_state, tfin, g_acc)
+        con(fin_state[0] - finish, 0, 0, "finish in flight")
+        # No touchdown before the finish: lift off above the next H0 and still be above it.
+        con(last_state[1] - H0n, 0, np.inf, "validity: last liftoff above next H0")
+        con(fin_state[1] - H0n, 0, np.inf, "validity: no touchdown before the finish")
+        t_finish_phase = tfin
+    else:
+        t_finish_phase = ca.MX(0)
+
+    design_start = len(tags)
+    con(kd[0] - P["K_min_n_per_m"] / _K_SCALE, 0, np.inf, "K_min")
+    con(P["K_max_n_per_m"] / _K_SCALE - kd[0], 0, np.inf, "K_max")
+    con(kd[1] - P["D_min_ns_per_m"] / _D_SCALE, 0, np.inf, "D_min")
+    con(P["D_max_ns_per_m"] / _D_SCALE - kd[1], 0, np.inf, "D_max")
+    peak_F = ca.vertcat(*blade_F) if blade_F else ca.MX.zeros(1)
+    peak_c = ca.vertcat(*blade_c) if blade_c else ca.MX.zeros(1)
+    if problem.max_blade_force_n is not None:
+        con((P["max_blade_force_n"] - peak_F) / _F_SCALE, 0, np.inf, "max_blade_force")
+    if problem.max_blade_compression_m is not None:
+        con(P["max_blade_compression_m"] - peak_c, 0, np.inf, "max_blade_compression")
+
+    sprint_time = t0 + ca.sum1(T) + (ca.sum1(Tf) if n_flights else 0) + t_finish_phase
+    g = ca.vertcat(*g_rows)
+    tags_arr = np.array(tags)
+    validity = np.nonzero(np.char.startswith(tags_arr, "validity"))[0]
+    design = np.arange(design_start, len(tags))
+    flights_vec = ca.vertcat(*flight_times) if flight_times else ca.MX.zeros(0)
+    outputs = ca.Function("sprint_outputs", [x, p],
+                          [sprint_time, T, flights_vec, ca.mmax(peak_F), ca.mmax(peak_c)])
+
+    x0 = _initial_guess(problem, schedule, guess, disc, interval, blocks)
+    return SprintNLP(
+        x=x, p=p, f=sprint_time, g=g,
+        lbx=np.concatenate(lbx), ubx=np.concatenate(ubx),
+        lbg=np.array(lbg), ubg=np.array(ubg),
+        x0=x0, p0=problem.parameter_values(), schedule=schedule,
+        index_K=0, index_D=1, scale_K=_K_SCALE, scale_D=_D_SCALE,
+        validity_rows=validity, design_rows=design, outputs=outputs,
+    )
+
+
+def _initial_guess(problem, schedule, guess, disc, interval, blocks) -> np.ndarray:
+    """Nodes integrated with the NLP's own scheme from the simulator's touchdown states."""
+    b = guess.biped
+    M = disc.intervals_per_stance
+    st = guess.steps
+    vals: dict[str, np.ndarray] = {"KD": np.array([b.prosthetic.K / _K_SCALE, b.prosthetic.D / _D_SCALE])}
+    vals["T_stance"] = st.stance_time_s.copy()
+    vals["T_flight"] = np.array([st.t_touchdown_s[i + 1] - st.t_liftoff_s[i]
+                                 for i in range(len(st) - 1) if schedule.flight_after[i]])
+    if not schedule.finish_in_stance:
+        vals["T_finish"] = np.array([guess.end_time_s - st.t_liftoff_s[-1]])
+    for i, leg in enumerate(st.leg):
+        lp = b.leg(leg)
+        s = st.touchdown_state[i].copy()
+        par = [st.cop_x_m[i], lp.L0, lp.K, lp.D, b.mass_kg, problem.gravity_m_per_s2]
+        if i > 0 and schedule.flight_after[i - 1]:
+            vals[f"S{i}_td"] = s.copy()
+        inner = []
+        for _ in range(M):
+            s = np.array(interval(s, par, st.stance_time_s[i] / M)[0]).ravel()
+            inner.append(s)
+        # Free node j (1..M-1) is the state at the start of interval j; the end is an expression.
+        vals[f"S{i}"] = np.concatenate(inner[:-1]) if M > 1 else np.zeros(0)
+    out = []
+    for name, size in blocks:
+        v = vals.get(name, np.zeros(size))
+        if v.size != size:
+            raise AssertionError(f"guess block {name} has {v.size} values, expected {size}")
+        out.append(v)
+    return np.concatenate(out)
+
+
+_IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def _violation(gv: np.ndarray, xv: np.ndarray, nlp: SprintNLP) -> float:
+    gv = np.asarray(gv).ravel()
+    parts = [np.maximum(nlp.lbg - gv, 0), np.maximum(gv - nlp.ubg, 0),
+             np.maximum(nlp.lbx - xv, 0), np.maximum(xv - nlp.ubx, 0)]
+    return float(max(np.max(q) if q.size else 0.0 for q in parts))
+
+
+def ipopt_options(settings: SprintSolverSettings) -> dict:
+    """Ipopt options of the sprint solves (silent unless ``print_level`` is set)."""
+    return {
+        "expand": settings.expand,
+        "print_time": False,
+        "ipopt": {"tol": settings.tol, "max_iter": settings.max_iter, "print_level": settings.print_level,
+                  "sb": "yes", "constr_viol_tol": 1e-9},
+    }
+
+
+def solve_sprint_codesign(
+    problem: SprintCodesignProblem,
+    *,
+    settings: SprintSolverSettings | None = None,
+    fix_blade: bool = False,
+) -> SprintSolution:
+    """Minimise the sprint time over the blade's K and D as one multiple-shooting NLP.
+
+    The initial guess and the schedule come from :func:`rspopt.simulate.simulate_sprint` with
+    the biped's own blade; the returned design is re-simulated and compared.
+
+    Parameters
+    ----------
+    problem:
+        The co-design problem.
+    settings:
+        Transcription and solver options.
+    fix_blade:
+        Keep K and D at the biped's values and solve only the trajectory: the NLP's sprint time
+        must then equal the simulator's (the consistency check of the transcription).
+
+    Examples
+    --------
+    >>> from rspopt.params import table1_recording
+    >>> rec = table1_recording("sprinter_1e90")
+    >>> athlete = Biped(66.5, rec.prosthetic, rec.intact)
+    >>> prob = SprintCodesignProblem(athlete, InitialState.at_touchdown(athlete, 7.11))
+    >>> sol = solve_sprint_codesign(prob, fix_blade=True).require_success()
+    >>> round(sol.sprint_time_s, 3)
+    8.576
+    """
+    settings = settings or SprintSolverSettings()
+    sim_settings = replace(settings.simulation, finish_distance_m=problem.finish_distance_m)
+    guess = simulate_sprint(problem.biped, problem.initial, sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2)
+    schedule = SprintSchedule.from_simulation(guess)
+    t_build = time.perf_counter()
+    nlp = build_sprint_nlp(problem, schedule, guess, discretisation=settings.discretisation)
+    lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
+    if fix_blade:
+        lbx[[nlp.index_K, nlp.index_D]] = ubx[[nlp.index_K, nlp.index_D]] = nlp.x0[[nlp.index_K, nlp.index_D]]
+    solver = ca.nlpsol("sprint_codesign", "ipopt", {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g},
+                       ipopt_options(settings))
+    build_time = time.perf_counter() - t_build
+    t0 = time.perf_counter()
+    out = solver(x0=nlp.x0, p=nlp.p0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    solve_time = time.perf_counter() - t0
+    stats = solver.stats()
+    return _solution(problem, nlp, out, stats, solve_time, build_time, sim_settings, lbx, ubx)
+
+
+def _solution(problem, nlp, out, stats, solve_time, build_time, sim_settings, lbx, ubx) -> SprintSolution:
+    xv = np.array(out["x"]).ravel()
+    gv = np.array(out["g"]).ravel()
+    lam_g = np.array(out["lam_g"]).ravel()
+    nlp_fixed = replace(nlp, lbx=lbx, ubx=ubx)
+    viol = _violation(gv, xv, nlp_fixed)
+    status = str(stats.get("return_status", "unknown"))
+    success = status in _IPOPT_SUCCESS and viol <= 1e-6
+    t_sprint, T, Tf, pkF, pkc = (np.array(v).ravel() for v in nlp.outputs(xv, nlp.p0))
+    K = float(xv[nlp.index_K] * nlp.scale_K)
+    D = float(xv[nlp.index_D] * nlp.scale_D)
+
+    def binding(rows: np.ndarray) -> np.ndarray:
+        slack = np.minimum(gv[rows] - nlp.lbg[rows], nlp.ubg[rows] - gv[rows])
+        return rows[(np.abs(lam_g[rows]) > 1e-8) | (slack < 1e-8)]
+
+    tag_names = ["K_min", "K_max", "D_min", "D_max"]
+    if problem.max_blade_force_n is not None:
+        tag_names.append("max_blade_force")
+    if problem.max_blade_compression_m is not None:
+        tag_names.append("max_blade_compression")
+    # Design rows come in blocks: 4 scalar bounds, then one row per RK4 sample per limit.
+    n_force = int(np.asarray(nlp.outputs.size1_out(3)))  # scalar; the sample count is below
+    design_rows = nlp.design_rows
+    names_per_row = ["K_min", "K_max", "D_min", "D_max"]
+    n_lim = design_rows.size - 4
+    limits = tag_names[4:]
+    for name in limits:
+        names_per_row += [name] * (n_lim // max(len(limits), 1))
+    active = tuple(sorted({names_per_row[int(np.nonzero(design_rows == r)[0][0])] for r in binding(design_rows)}))
+    del n_force
+    boundary = bool(binding(nlp.validity_rows).size)
+    sim = simulate_sprint(problem.biped.with_blade(K=K, D=D) if K > 0 else problem.biped, problem.initial,
+                          sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2)
+    try:
+        sim_schedule = SprintSchedule.from_simulation(sim)
+    except InputError:
+        sim_schedule = None
+    return SprintSolution(
+        success=bool(success),
+        status=status,
+        iterations=int(stats.get("iter_count", -1)),
+        constraint_violation=viol,
+        solve_time_s=solve_time,
+        build_time_s=build_time,
+        sprint_time_s=float(t_sprint[0]),
+        K_n_per_m=K,
+        D_ns_per_m=D,
+        stance_time_s=T,
+        flight_time_s=Tf,
+        blade_peak_force_n=float(pkF[0]),
+        blade_max_compression_m=float(pkc[0]),
+        on_schedule_boundary=boundary,
+        active_design=active,
+        simulated_sprint_time_s=float(sim.sprint_time_s),
+        simulated_schedule_matches=sim_schedule == nlp.schedule,
+        schedule=nlp.schedule,
+        x=xv,
+        lam_g=lam_g,
+        lam_x=np.array(out["lam_x"]).ravel(),
+        nlp=nlp,
+    )
