@@ -363,9 +363,10 @@ def _solve_nlp(data: _LegData, bounds: IdentifyBounds) -> dict[str, object]:
         "print_time": False,
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
-        "ipopt.tol": 1e-14,
+        "ipopt.tol": 1e-12,
         "ipopt.acceptable_iter": 0,  # no "acceptable" early exit: the closed-form check needs the optimum
         "ipopt.nlp_scaling_method": "none",  # already scaled by hand
+        "ipopt.bound_relax_factor": 0.0,  # a reported value never lies outside its bounds
         "ipopt.max_iter": 200,
         "ipopt.hessian_approximation": "exact",
     }
