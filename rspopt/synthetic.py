@@ -59,7 +59,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SyntheticConfig:
-    """How the synthetic dataset is made (defaults: the mismatched dataset of the shipped problem).
+    """How the synthetic dataset is made (defaults: those of ``problems/paper_identify.toml``).
 
     Attributes
     ----------
@@ -75,9 +75,10 @@ class SyntheticConfig:
         Steps of the simulated sprint skipped before recording (start transient).
     k3_over_k_per_m2:
         Model mismatch: cubic stiffness of the truth spring as a multiple of K, 1/m^2, so
-        ``K3 = k3_over_k_per_m2 * K`` (N/m^3). The default 10 /m^2 stiffens the spring by 10 %
-        at 0.10 m of compression and by 20 % at 0.14 m (the deepest compression of the default
-        data); 0 makes the truth the linear SLIP.
+        ``K3 = k3_over_k_per_m2 * K`` (N/m^3); 0 makes the truth the linear SLIP. The default
+        2 /m^2 stiffens the spring by 2 % at 0.10 m of compression and by 16 % at 0.28 m. The
+        Table 1 legs compress 0.09-0.28 m in the default data (several touchdowns of the
+        simulated gait happen at once after a liftoff below H0, with the leg already short).
     com_offset_m:
         Constant (x, y) error of the measured COM, m (marker-based COM bias).
     com_noise_m:
@@ -105,8 +106,8 @@ class SyntheticConfig:
     speed_m_per_s: float = 7.11
     n_stances_per_leg: int = 10
     skip_steps: int = 2
-    k3_over_k_per_m2: float = 10.0
-    com_offset_m: tuple[float, float] = (0.02, -0.015)
+    k3_over_k_per_m2: float = 2.0
+    com_offset_m: tuple[float, float] = (0.01, -0.01)
     com_noise_m: float = 1e-3
     force_noise_n: float = 5.0
     cop_noise_m: float = 2e-3
@@ -231,6 +232,19 @@ class SyntheticDataset:
     def stances_of(self, leg: str) -> tuple[Stance, ...]:
         """Measured stances of one leg."""
         return tuple(s for s in self.stances if s.leg == leg)
+
+    def realized_touchdown(self, leg: str) -> tuple[float, float]:
+        """Mean true touchdown height (m) and leg angle (rad) over this leg's stances.
+
+        The reference for an identified H0 and theta0: the simulated gait touches down at
+        ``H0`` only after a flight, and at once (lower) when a liftoff ends below ``H0``.
+        """
+        tr = [t for t in self.truth if t.leg == leg]
+        if not tr:
+            raise InputError("no stance of this leg in the dataset", field="leg", value=leg)
+        h = [t.touchdown_state[1] for t in tr]
+        th = [math.atan2(t.touchdown_state[1], t.cop_x_m - t.touchdown_state[0]) for t in tr]
+        return float(np.mean(h)), float(np.mean(th))
 
 
 def truth_biped(config: SyntheticConfig) -> Biped:

@@ -149,20 +149,29 @@ def test_touchdown_height_and_angle_are_stance_means(noisy):
     fit = identify_leg(stances, bootstrap=0)
     assert fit.H0 == pytest.approx(np.mean([s.touchdown_height_m for s in stances]))
     assert fit.theta0_sd == pytest.approx(np.std([s.touchdown_angle_rad for s in stances], ddof=1))
-    # The measured touchdown height is the true COM height at the first plate sample.
-    true_h = np.mean([tr.touchdown_state[1] for tr in noisy.truth if tr.leg == "intact"])
+    # The measured touchdown is the first plate sample above the threshold (<= 0.5 ms late).
+    true_h, true_theta = noisy.realized_touchdown("intact")
     assert fit.H0 == pytest.approx(true_h, abs=2e-3)
+    assert fit.theta0 == pytest.approx(true_theta, abs=0.01)
 
 
 def test_progressive_truth_biases_stiffness_up(mismatched):
-    # A stiffening spring seen through a linear one: the fit returns the tangent stiffness of
-    # the compressed range, above K, and a shorter rest length; the misfit is of the order of
-    # the paper's 10.4 +/- 6.5 %.
-    for leg, fit in identify_legs(mismatched.stances).items():
+    # A stiffening spring seen through a linear one: the fit returns a tangent stiffness of the
+    # compressed range, above K, and a shorter rest length; more K3, more bias and misfit.
+    # The true signals (no noise, no COM bias) isolate the model mismatch.
+    stiffer = synthetic_dataset(SyntheticConfig(k3_over_k_per_m2=10.0))
+    mild = identify_legs([t.stance for t in mismatched.truth], bootstrap=0)
+    strong = identify_legs([t.stance for t in stiffer.truth], bootstrap=0)
+    measured = identify_legs(mismatched.stances, bootstrap=0)
+    for leg in ("prosthetic", "intact"):
         t = _true(mismatched, leg)
-        assert fit.K > 1.2 * t.K
-        assert fit.L0 < t.L0
-        assert 3.0 < fit.force_error_pct_mean < 15.0
+        assert t.K < mild[leg].K < strong[leg].K
+        assert strong[leg].L0 < mild[leg].L0 < t.L0
+        assert 0.5 < mild[leg].force_error_pct_mean < strong[leg].force_error_pct_mean
+        # The paper's misfit, 10.4 +/- 6.5 %, is of the order of the strong mismatch's.
+        assert 3.0 < strong[leg].force_error_pct_mean < 15.0
+        # The measured data of the shipped problem: K within 3 % of the truth-signal fit.
+        assert measured[leg].K == pytest.approx(mild[leg].K, rel=0.03)
 
 
 def test_identify_legs_groups_by_leg(noisy):
