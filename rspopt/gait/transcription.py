@@ -1,0 +1,580 @@
+"""Multiple-shooting transcription of a stride and its Ipopt solve.
+
+The NLP is built once per :class:`~rspopt.gait.schedule.StrideSchedule` (and settings) as a
+CasADi SX ``nlpsol`` and solved many times: every problem datum (mass, rest lengths, weights,
+target speed, limits, which parameters are free) enters as a parameter ``p`` or as a bound, so a
+periodic gait, a co-design and the same NLP with a measured blade's K, D fixed are one solver
+with different bounds (Ipopt removes fixed variables with ``fixed_variable_treatment =
+make_parameter``).
+
+Transcription, phase by phase (the schedule is data; the loop below reads like the maths):
+
+* decision variables: per leg K, D, touchdown height h and angle theta; per phase a duration T;
+  a COM state ``S_k = (x, y, vx, vy)`` at every shooting node;
+* stance on leg l over ``N`` intervals: the foot is at ``cop = x_td + h_l / tan(theta_l)``; each
+  interval is ``M`` RK4 steps of :func:`rspopt.gait.integrators.stance_interval` (the one stance
+  dynamics), ``S_{k+1} = RK4^M(S_k)``; the leg force at every RK4 step satisfies
+  ``-F_max <= F <= 0`` (pushes, never pulls); liftoff where the force returns to zero,
+  ``F(S_end) = 0``;
+* flight: exact ballistic, ``S_{k+1} = ballistic(S_k, T)``; touchdown where the paper's rule says,
+  at the COM height ``y = h`` of the next leg, descending (``vy <= 0``), from a liftoff at or above
+  that height (as in the simulator, where a COM already below H0 touches down at once);
+* periodicity: ``vx, vy`` at the closing touchdown equal those at the first (``y`` repeats by the
+  touchdown rule, ``x`` advances by the stride length); average speed ``dx / sum(T)`` or the
+  energy at the first touchdown as a target.
+
+Constraint rows are grouped into named *families* so that an infeasible problem can say which
+family is violated most.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Mapping
+
+import casadi as ca
+import numpy as np
+
+from ..dynamics import stance_rhs_function
+from ..errors import InputError
+from ..params import Biped, LegParams
+from ..simulate import InitialState, SimulationSettings, simulate_sprint
+from .integrators import ballistic, stance_interval
+from .problems import BladeDesign, PeriodicGaitProblem
+from .schedule import StrideSchedule
+from .solution import GaitSolution, LegSummary, PhaseTrajectory
+
+__all__ = ["TranscriptionSettings", "GaitTranscription"]
+
+_SUCCESS = ("Solve_Succeeded",)
+# Scales of the decision variables (physical = scale * raw), so that Ipopt sees O(1) numbers.
+_SCALE = {"K": 1e4, "D": 10.0}
+
+
+@dataclass(frozen=True)
+class TranscriptionSettings:
+    """How a stride is discretised and solved.
+
+    Attributes
+    ----------
+    rk4_steps_per_interval:
+        RK4 steps in each stance shooting interval. With 4 intervals per stance, 12 steps each
+        (about 2 ms per step at sprint stance times) the stride map agrees with the forward
+        simulator (RK4 at 0.5 ms, exact events) to better than 1e-7 m and m/s.
+    tolerance:
+        Ipopt ``tol`` and ``constr_viol_tol``; also the violation above which a returned point
+        is not a success.
+    max_iterations:
+        Ipopt ``max_iter``.
+    """
+
+    rk4_steps_per_interval: int = 12
+    tolerance: float = 1e-9
+    max_iterations: int = 300
+
+    def __post_init__(self) -> None:
+        n = self.rk4_steps_per_interval
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise InputError("must be an integer >= 1", field="settings.rk4_steps_per_interval", value=n)
+        if not (isinstance(self.tolerance, float) and 0 < self.tolerance < 1e-2):
+            raise InputError("must be a small positive number", field="settings.tolerance", value=self.tolerance)
+        if isinstance(self.max_iterations, bool) or not isinstance(self.max_iterations, int) or self.max_iterations < 1:
+            raise InputError("must be an integer >= 1", field="settings.max_iterations", value=self.max_iterations)
+
+
+class _Registry:
+    """Named slices of a stacked symbol vector (variables or parameters)."""
+
+    def __init__(self, prefix: str) -> None:
+        self.prefix = prefix
+        self.syms: list[ca.SX] = []
+        self.slices: dict[str, slice] = {}
+        self.scales: dict[str, float] = {}
+        self.size = 0
+
+    def add(self, name: str, n: int = 1, scale: float = 1.0) -> ca.SX:
+        sym = ca.SX.sym(f"{self.prefix}_{name}", n)
+        self.syms.append(sym)
+        self.slices[name] = slice(self.size, self.size + n)
+        self.scales[name] = scale
+        self.size += n
+        return scale * sym
+
+    def vector(self) -> ca.SX:
+        return ca.vertcat(*self.syms)
+
+
+class GaitTranscription:
+    """The multiple-shooting NLP of one stride schedule, built once and solved many times.
+
+    Parameters
+    ----------
+    schedule:
+        The stride's phases.
+    settings:
+        Discretisation and Ipopt settings.
+
+    Examples
+    --------
+    >>> from rspopt.params import Biped, table1_recording
+    >>> rec = table1_recording("sprinter_1e90")
+    >>> nlp = GaitTranscription(StrideSchedule.biped())
+    >>> sol = nlp.solve(PeriodicGaitProblem(Biped(66.5, rec.prosthetic, rec.intact)))
+    >>> sol.success
+    True
+    """
+
+    def __init__(self, schedule: StrideSchedule, settings: TranscriptionSettings | None = None) -> None:
+        self.schedule = schedule
+        self.settings = settings or TranscriptionSettings()
+        self._build()
+        self._solvers: dict[bool, ca.Function] = {}
+
+    # ------------------------------------------------------------------ building
+    def _build(self) -> None:
+        sch, M = self.schedule, self.settings.rk4_steps_per_interval
+        X, P = _Registry("z"), _Registry("p")
+        self._X, self._P = X, P
+        legs = sch.legs
+        m, g = P.add("m"), P.add("g")
+        L0 = {leg: P.add(f"L0:{leg}") for leg in legs}
+        h_nom = {leg: P.add(f"H0nom:{leg}") for leg in legs}
+        th_nom = {leg: P.add(f"theta0nom:{leg}") for leg in legs}
+        w_eff, w_asym, w_ctrl, eta = P.add("w_effort"), P.add("w_asym"), P.add("w_ctrl"), P.add("eta")
+
+        K = {leg: X.add(f"K:{leg}", scale=_SCALE["K"]) for leg in legs}
+        D = {leg: X.add(f"D:{leg}", scale=_SCALE["D"]) for leg in legs}
+        h = {leg: X.add(f"h:{leg}") for leg in legs}
+        th = {leg: X.add(f"theta:{leg}") for leg in legs}
+        T = [X.add(f"T:{i}") for i in range(len(sch.phases))]
+        n_nodes = sum(p.n_intervals for p in sch.phases) + 1
+        S = [X.add(f"S:{k}", 4) for k in range(n_nodes)]
+
+        rows: list[ca.SX] = []
+        self._rows: list[tuple[str, slice]] = []
+
+        def con(family: str, expr: ca.SX) -> None:
+            expr = ca.vec(expr)
+            start = sum(r.numel() for r in rows)
+            rows.append(expr)
+            self._rows.append((family, slice(start, start + expr.numel())))
+
+        step = stance_interval(1)  # chained: force and length at every RK4 step
+        rhs = stance_rhs_function()
+        weight = m * g
+        forces: dict[str, list[ca.SX]] = {leg: [] for leg in legs}
+        lengths: dict[str, list[ca.SX]] = {leg: [] for leg in legs}
+        self._node_phase: list[tuple[int, int, int]] = []  # (phase, first node, last node)
+        cops: list[ca.SX] = []
+        effort = 0
+        k = 0
+        con("touchdown_height", S[0][1] - h[sch.first_leg])  # the stride starts at a touchdown
+        for i, ph in enumerate(sch.phases):
+            N = ph.n_intervals
+            self._node_phase.append((i, k, k + N))
+            if ph.kind == "stance":
+                leg = ph.leg
+                cop = S[k][0] + h[leg] / ca.tan(th[leg])  # the paper's foot placement
+                cops.append(cop)
+                p_st = ca.vertcat(cop, L0[leg], K[leg], D[leg], m, g)
+                _, F_td, _ = rhs(S[k], p_st)
+                forces[leg].append(F_td)
+                lengths[leg].append(h[leg] / ca.sin(th[leg]))
+                dt = T[i] / (N * M)
+                for j in range(N):
+                    s = S[k + j]
+                    for q in range(M):
+                        s, F, L = step(s, p_st, dt)
+                        lengths[leg].append(L)
+                        # The last step ends at liftoff, where F = 0 is an equality below; a
+                        # second (inequality) row on it would make the constraints degenerate.
+                        if not (j == N - 1 and q == M - 1):
+                            forces[leg].append(F)
+                    con("continuity", S[k + j + 1] - s)
+                _, F_lo, _ = rhs(S[k + N], p_st)
+                con("liftoff_force", F_lo / weight)  # liftoff where the leg force returns to zero
+                # Energy the athlete injects: the spring is pre-compressed at touchdown.
+                effort = effort + 0.5 * K[leg] * (L0[leg] - h[leg] / ca.sin(th[leg])) ** 2
+            else:
+                nxt = sch.next_stance(i).leg
+                cops.append(ca.SX(math.nan))
+                con("continuity", S[k + 1] - ballistic(S[k], T[i], g))
+                con("touchdown_height", S[k + 1][1] - h[nxt])  # touchdown at the next leg's H0 ...
+                con("touchdown_descending", S[k + 1][3])  # ... on the way down ...
+                con("liftoff_height", S[k][1] - h[nxt])  # ... after a liftoff at or above it
+            k += N
+        for leg in legs:
+            con(f"stance_force:{leg}", ca.vertcat(*forces[leg]) / weight)
+            con(f"compression:{leg}", ca.vertcat(*lengths[leg]) - L0[leg])
+            con("touchdown_tension", h[leg] - L0[leg] * ca.sin(th[leg]))  # no pull at touchdown
+        s0, s1 = S[0], S[-1]
+        con("periodicity_vx", s1[2] - s0[2])
+        con("periodicity_vy", s1[3] - s0[3])
+        T_total = sum(T[1:], T[0])
+        stride = s1[0] - s0[0]
+        con("speed", stride / T_total)
+        con("energy", 0.5 * m * (s0[2] ** 2 + s0[3] ** 2) + m * g * s0[1])
+        if "prosthetic" in legs:
+            con("loss_factor", D["prosthetic"] - eta * ca.sqrt(K["prosthetic"] * m))
+
+        asym = ca.SX(0)
+        if len(legs) == 2:
+            step_time = {leg: ca.SX(0) for leg in legs}
+            for i, ph in enumerate(sch.phases):
+                if ph.kind == "stance":
+                    step_time[ph.leg] = step_time[ph.leg] + T[i] + T[(i + 1) % len(T)]
+            a, b = (step_time[leg] for leg in legs)
+            asym = (a - b) / (a + b)
+        ctrl = sum(((h[l] - h_nom[l]) / 0.01) ** 2 + ((th[l] - th_nom[l]) / 0.01) ** 2 for l in legs)
+        effort_pm = effort / stride
+        f = w_eff * effort_pm + w_asym * asym**2 + w_ctrl * ctrl
+
+        z, p, gexpr = X.vector(), P.vector(), ca.vertcat(*rows)
+        self._nlp = {"x": z, "p": p, "f": f, "g": gexpr}
+        self._n_g = gexpr.numel()
+        self._diag = ca.Function(
+            "diag", [z, p],
+            [ca.vertcat(*[ca.vertcat(*forces[l]) for l in legs]), ca.vertcat(*[ca.vertcat(*lengths[l]) for l in legs]),
+             effort, effort_pm, asym, ca.vertcat(*cops)])
+        self._n_force = {l: len(forces[l]) for l in legs}
+        self._jac_g = ca.Function("jac_g", [z, p], [ca.jacobian(gexpr, z)])
+
+    def _solver(self, warm: bool) -> ca.Function:
+        if warm not in self._solvers:
+            tol = self.settings.tolerance
+            ipopt = {"print_level": 0, "sb": "yes", "tol": tol, "constr_viol_tol": tol,
+                     "max_iter": self.settings.max_iterations, "linear_solver": "mumps"}
+            if warm:
+                # Start close to the previous optimum: small barrier, keep the multipliers.
+                ipopt.update({"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
+                              "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
+            self._solvers[warm] = ca.nlpsol("gait", "ipopt", self._nlp, {"ipopt": ipopt, "print_time": False})
+        return self._solvers[warm]
+
+    # ------------------------------------------------------------------ data in
+    def _check(self, problem: PeriodicGaitProblem) -> None:
+        if problem.schedule != self.schedule:
+            raise InputError("the problem's schedule differs from the one this NLP was built for", field="schedule")
+
+    def parameters(self, problem: PeriodicGaitProblem, design: BladeDesign | None = None) -> np.ndarray:
+        """The parameter vector ``p`` of ``problem``."""
+        P, b = self._P, problem.biped
+        p = np.zeros(P.size)
+
+        def put(name: str, value: float) -> None:
+            p[P.slices[name]] = value
+
+        put("m", b.mass_kg)
+        put("g", problem.gravity_m_per_s2)
+        for leg in self.schedule.legs:
+            lp = b.leg(leg)
+            put(f"L0:{leg}", lp.L0)
+            put(f"H0nom:{leg}", lp.H0)
+            put(f"theta0nom:{leg}", lp.theta0)
+        put("w_effort", problem.objective.effort_weight)
+        put("w_asym", problem.objective.asymmetry_weight)
+        put("w_ctrl", problem.objective.control_weight)
+        put("eta", 0.0 if design is None or design.loss_factor is None else design.loss_factor)
+        return p
+
+    def _bounds(self, problem: PeriodicGaitProblem, design: BladeDesign | None):
+        X, b = self._X, problem.biped
+        lbx, ubx = np.full(X.size, -np.inf), np.full(X.size, np.inf)
+
+        def put(name: str, lo: float, hi: float) -> None:
+            s = X.slices[name]
+            lbx[s], ubx[s] = lo / X.scales[name], hi / X.scales[name]
+
+        for leg in self.schedule.legs:
+            lp = b.leg(leg)
+            if design is not None and leg == "prosthetic":
+                put(f"K:{leg}", *design.stiffness_bounds_n_per_m)
+                put(f"D:{leg}", *design.damping_bounds_ns_per_m)
+            else:
+                put(f"K:{leg}", lp.K, lp.K)
+                put(f"D:{leg}", lp.D, lp.D)
+            if problem.control.free:
+                put(f"h:{leg}", *problem.control.height_bounds_m)
+                put(f"theta:{leg}", *problem.control.angle_bounds_rad)
+            else:
+                put(f"h:{leg}", lp.H0, lp.H0)
+                put(f"theta:{leg}", lp.theta0, lp.theta0)
+        for i, ph in enumerate(self.schedule.phases):
+            put(f"T:{i}", ph.min_duration_s, ph.max_duration_s)
+        n_nodes = len([n for n in X.slices if n.startswith("S:")])
+        for k in range(n_nodes):
+            s = X.slices[f"S:{k}"]
+            lbx[s.start + 1] = 0.0  # no ground penetration
+        s = X.slices["S:0"]
+        lbx[s.start], ubx[s.start] = 0.0, 0.0  # the stride starts at x = 0
+
+        lbg, ubg = np.zeros(self._n_g), np.zeros(self._n_g)
+        lim = problem.limits
+        weight = b.mass_kg * problem.gravity_m_per_s2
+        for family, sl in self._rows:
+            lo, hi = 0.0, 0.0
+            if family in ("touchdown_descending", "touchdown_tension"):
+                lo = -np.inf
+            elif family == "liftoff_height":
+                hi = np.inf
+            elif family.startswith("stance_force:"):
+                lo = -lim.force_limit(family.split(":")[1]) / weight
+            elif family.startswith("compression:"):
+                leg = family.split(":")[1]
+                lo = -(lim.max_blade_deflection_m or np.inf) if leg == "prosthetic" else -np.inf
+                hi = np.inf
+            elif family == "periodicity_vx" and problem.energy_j is not None:
+                lo, hi = -np.inf, np.inf  # follows from the energy (conservative model)
+            elif family == "speed":
+                lo, hi = ((problem.speed_m_per_s,) * 2 if problem.speed_m_per_s is not None
+                          else problem.speed_bounds_m_per_s)
+            elif family == "energy":
+                lo, hi = ((problem.energy_j,) * 2 if problem.energy_j is not None else (-np.inf, np.inf))
+            elif family == "loss_factor":
+                if design is None or design.loss_factor is None:
+                    lo, hi = -np.inf, np.inf
+            lbg[sl], ubg[sl] = lo, hi
+        return lbx, ubx, lbg, ubg
+
+    # ------------------------------------------------------------------ guesses
+    def initial_guess(self, problem: PeriodicGaitProblem, *, relaxed: bool = False,
+                      apex_rise_m: float = 0.03) -> np.ndarray:
+        """A raw guess from the forward simulator with the nominal parameters.
+
+        ``relaxed=True`` (free control only) guesses with the nominal angles but almost no spring
+        pre-compression at touchdown, a nearly periodic motion; ``apex_rise_m`` is how far above
+        the first touchdown height the simulation starts, at its apex.
+
+        The simulator is started at an apex a few centimetres above the first touchdown
+        height, at the target speed (or the speed of the target energy); its first stride
+        supplies the phase durations and every node (stance nodes re-integrated with the NLP's
+        own RK4). A model that falls early is padded with a symmetric ballistic guess.
+        """
+        sch, X, b = self.schedule, self._X, problem.biped
+        g = problem.gravity_m_per_s2
+        first = b.leg(sch.first_leg)
+        if problem.energy_j is not None:
+            y_apex = first.H0 + apex_rise_m
+            v = math.sqrt(max(2 * (problem.energy_j / b.mass_kg - g * y_apex), 1.0))
+        else:
+            v = problem.speed_m_per_s or 0.5 * sum(problem.speed_bounds_m_per_s)
+            y_apex = first.H0 + apex_rise_m
+        if relaxed and problem.control.free:
+            # The nominal touchdown rule may inject far more energy than the legs dissipate (the
+            # paper's model accelerates): guess from the same angles with almost no spring
+            # pre-compression, which is nearly periodic, and let the NLP choose the control.
+            def relaxed(leg: LegParams) -> LegParams:
+                lo, hi = problem.control.height_bounds_m
+                return leg.with_(H0=min(max(leg.L0 * math.sin(leg.theta0) - 2e-3, lo), hi, leg.L0 * math.sin(leg.theta0)))
+            b = Biped(b.mass_kg, relaxed(b.prosthetic), relaxed(b.intact))
+            first = b.leg(sch.first_leg)
+        sim_biped = b if len(sch.legs) == 2 else Biped(b.mass_kg, first, first)
+        sim_first = sch.first_leg if len(sch.legs) == 2 else "prosthetic"
+        res = simulate_sprint(sim_biped, InitialState(0.0, y_apex, v, 0.0, sim_first),
+                              SimulationSettings(finish_distance_m=1e3, max_steps=sch.n_steps + 1, max_time_s=10.0))
+        st = res.steps
+        z = np.zeros(X.size)
+
+        def put(name: str, value) -> None:
+            z[X.slices[name]] = np.asarray(value, dtype=float) / X.scales[name]
+
+        for leg in sch.legs:
+            lp = b.leg(leg)
+            put(f"K:{leg}", lp.K)
+            put(f"D:{leg}", lp.D)
+            put(f"h:{leg}", lp.H0)
+            put(f"theta:{leg}", lp.theta0)
+        integ = stance_interval(self.settings.rk4_steps_per_interval)
+        x_shift = st.touchdown_state[0, 0] if len(st) else 0.0
+        k = 0
+        step_i = 0
+        s = np.array([0.0, first.H0, v, -0.5])
+        for i, ph in enumerate(sch.phases):
+            N = ph.n_intervals
+            if ph.kind == "stance":
+                leg = b.leg(ph.leg)
+                ok = step_i < len(st) and st.t_liftoff_s[step_i] > st.t_touchdown_s[step_i]
+                if ok:
+                    s = st.touchdown_state[step_i].copy()
+                    s[0] -= x_shift
+                    Ts = float(st.t_liftoff_s[step_i] - st.t_touchdown_s[step_i])
+                else:
+                    Ts = math.pi * math.sqrt(b.mass_kg / leg.K) * 0.8
+                Ts = min(max(Ts, ph.min_duration_s), ph.max_duration_s)
+                put(f"T:{i}", Ts)
+                cop = s[0] + leg.H0 / math.tan(leg.theta0)
+                p_st = [cop, leg.L0, leg.K, leg.D, b.mass_kg, g]
+                put(f"S:{k}", s)
+                for j in range(N):
+                    s = np.array(integ(s, p_st, Ts / N)[0]).ravel()
+                    put(f"S:{k + j + 1}", s)
+                step_i += 1
+            else:
+                nxt = b.leg(sch.next_stance(i).leg)
+                disc = s[3] ** 2 + 2 * g * max(s[1] - nxt.H0, 0.0)
+                Tf = (s[3] + math.sqrt(disc)) / g
+                Tf = min(max(Tf, ph.min_duration_s), ph.max_duration_s)
+                put(f"T:{i}", Tf)
+                s = np.array(ballistic(s, Tf, g)).ravel()
+                put(f"S:{k + 1}", s)
+            k += N
+        return z
+
+    # ------------------------------------------------------------------ solve
+    def solve(
+        self,
+        problem: PeriodicGaitProblem,
+        *,
+        design: BladeDesign | None = None,
+        warm_start: GaitSolution | None = None,
+        initial_guess: np.ndarray | None = None,
+    ) -> GaitSolution:
+        """Solve ``problem`` (with the blade free within ``design`` if given).
+
+        Parameters
+        ----------
+        problem:
+            The periodic gait problem; its schedule must be this NLP's.
+        design:
+            Blade bounds for a co-design; ``None`` keeps the biped's K, D.
+        warm_start:
+            A previous solution of this NLP to start from (primal and dual values).
+        initial_guess:
+            A raw guess vector (as :attr:`GaitSolution.x`); default: from the forward simulator.
+
+        Returns
+        -------
+        GaitSolution
+            Always returned, converged or not: check ``success`` or call ``require_success()``.
+        """
+        self._check(problem)
+        p = self.parameters(problem, design)
+        lbx, ubx, lbg, ubg = self._bounds(problem, design)
+        args = {"p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
+        warm = warm_start is not None
+        if warm:
+            args.update(x0=np.clip(warm_start.x, lbx, ubx), lam_g0=warm_start.lam_g, lam_x0=warm_start.lam_x)
+        else:
+            x0 = initial_guess if initial_guess is not None else self.initial_guess(problem)
+            args["x0"] = np.clip(x0, lbx, ubx)
+        solver = self._solver(warm)
+        t0 = time.perf_counter()
+        out = solver(**args)
+        elapsed = time.perf_counter() - t0
+        stats = solver.stats()
+        sol = self._solution(problem, out, stats, elapsed, lbx, ubx, lbg, ubg, p)
+        if sol.success or warm or initial_guess is not None or not problem.control.free:
+            return sol
+        # A second cold start from a nearly periodic guess before reporting failure.
+        args["x0"] = np.clip(self.initial_guess(problem, relaxed=True), lbx, ubx)
+        t0 = time.perf_counter()
+        out = solver(**args)
+        elapsed += time.perf_counter() - t0
+        second = self._solution(problem, out, solver.stats(), elapsed, lbx, ubx, lbg, ubg, p)
+        return second if second.success or second.constraint_violation < sol.constraint_violation else sol
+
+    # ------------------------------------------------------------------ data out
+    def _solution(self, problem, out, stats, elapsed, lbx, ubx, lbg, ubg, p) -> GaitSolution:
+        X, sch = self._X, self.schedule
+        z = np.array(out["x"]).ravel()
+        gval = np.array(out["g"]).ravel()
+        viol_g = np.maximum(np.maximum(lbg - gval, gval - ubg), 0.0)
+        viol_x = np.maximum(np.maximum(lbx - z, z - ubx), 0.0)
+        by_family: dict[str, float] = {}
+        for family, sl in self._rows:
+            by_family[family] = max(by_family.get(family, 0.0), float(viol_g[sl].max(initial=0.0)))
+        by_family["bounds"] = float(viol_x.max(initial=0.0))
+        violation = max(by_family.values())
+        status = str(stats.get("return_status", "unknown"))
+        tol = 10 * self.settings.tolerance
+        ok = status in _SUCCESS and violation <= max(tol, 1e-7)
+
+        def get(name: str) -> np.ndarray:
+            return z[X.slices[name]] * X.scales[name]
+
+        forces, lengths, effort, effort_pm, asym, cops = (np.array(v).ravel() for v in self._diag(z, p))
+        T = [float(get(f"T:{i}")[0]) for i in range(len(sch.phases))]
+        phases, t0 = [], 0.0
+        apexes = []
+        g = problem.gravity_m_per_s2
+        for (i, k0, k1), ph in zip(self._node_phase, sch.phases):
+            states = np.array([get(f"S:{k}") for k in range(k0, k1 + 1)])
+            times = t0 + np.linspace(0.0, T[i], k1 - k0 + 1)
+            phases.append(PhaseTrajectory(ph.kind, ph.leg, times, states, float(cops[i])))
+            if ph.kind == "flight":
+                s = states[0]
+                apexes.append(float(s[1] + max(s[3], 0.0) ** 2 / (2 * g)))
+            t0 += T[i]
+        legs: dict[str, LegSummary] = {}
+        offset = 0
+        biped_legs: dict[str, LegParams] = {}
+        for leg in sch.legs:
+            nf = self._n_force[leg]
+            Fl = forces[offset:offset + nf]
+            Ll = lengths[offset:offset + nf]
+            offset += nf
+            lp = problem.biped.leg(leg)
+            K, D = float(get(f"K:{leg}")[0]), float(get(f"D:{leg}")[0])
+            h, th = float(get(f"h:{leg}")[0]), float(get(f"theta:{leg}")[0])
+            stance_T = [T[i] for i, ph in enumerate(sch.phases) if ph.kind == "stance" and ph.leg == leg]
+            legs[leg] = LegSummary(K, D, h, th, lp.L0 - h / math.sin(th), float(np.mean(stance_T)),
+                                   float(max(-Fl.min(), 0.0)), float(lp.L0 - Ll.min()))
+            try:
+                biped_legs[leg] = LegParams(lp.L0, K, D, min(h, lp.L0 * math.sin(th)), th)
+            except InputError:
+                pass
+        biped = None
+        if len(biped_legs) == len(sch.legs):
+            other = {"prosthetic": "intact", "intact": "prosthetic"}
+            full = {leg: biped_legs.get(leg) or problem.biped.leg(leg) for leg in ("prosthetic", "intact")}
+            if len(sch.legs) == 1:
+                full[other[sch.legs[0]]] = biped_legs[sch.legs[0]]
+            biped = Biped(problem.biped.mass_kg, full["prosthetic"], full["intact"])
+        stride_time = sum(T)
+        stride_len = float(phases[-1].state[-1, 0] - phases[0].state[0, 0])
+        worst = max(by_family.items(), key=lambda kv: kv[1])
+        if ok:
+            message = (f"converged: speed {stride_len / stride_time:.4f} m/s, apex "
+                       + ", ".join(f"{a:.4f}" for a in apexes) + " m")
+        elif status in _SUCCESS:
+            message = f"Ipopt converged but constraint family '{worst[0]}' is violated by {worst[1]:.3g}"
+        else:
+            message = (f"no solution ({status}); most violated constraint family: '{worst[0]}' "
+                       f"(by {worst[1]:.3g})")
+        return GaitSolution(
+            success=ok, status=status, message=message, iterations=int(stats.get("iter_count", -1)),
+            constraint_violation=float(violation), violation_by_family=by_family, solve_time_s=elapsed,
+            objective=float(out["f"]), phases=tuple(phases), legs=legs, biped=biped,
+            speed_m_per_s=stride_len / stride_time, stride_time_s=stride_time, stride_length_m=stride_len,
+            effort_j=float(effort[0]), effort_j_per_m=float(effort_pm[0]), step_time_asymmetry=float(asym[0]),
+            apex_heights_m=tuple(apexes), tolerance=max(tol, 1e-7), x=z, lam_g=np.array(out["lam_g"]).ravel(),
+            lam_x=np.array(out["lam_x"]).ravel())
+
+    # ------------------------------------------------------------------ for stability and sensitivity
+    def variable_slices(self) -> Mapping[str, slice]:
+        """Named slices of the raw decision vector (``"K:prosthetic"``, ``"T:0"``, ``"S:3"``, ...)."""
+        return dict(self._X.slices)
+
+    def variable_scales(self) -> Mapping[str, float]:
+        """Physical value = scale * raw value, per named slice."""
+        return dict(self._X.scales)
+
+    def constraint_rows(self) -> tuple[tuple[str, slice], ...]:
+        """Constraint families and their rows, in order."""
+        return tuple(self._rows)
+
+    def constraint_jacobian(self, solution: GaitSolution, problem: PeriodicGaitProblem,
+                            design: BladeDesign | None = None) -> np.ndarray:
+        """Dense Jacobian of all constraints with respect to the raw decision vector."""
+        return np.array(self._jac_g(solution.x, self.parameters(problem, design)))
+
+    @property
+    def nlp(self) -> Mapping[str, ca.SX]:
+        """The symbolic NLP ``{x, p, f, g}`` (for sensitivities)."""
+        return dict(self._nlp)
+
+    def bounds(self, problem: PeriodicGaitProblem, design: BladeDesign | None = None):
+        """``(lbx, ubx, lbg, ubg)`` of ``problem`` (raw variable units)."""
+        return self._bounds(problem, design)

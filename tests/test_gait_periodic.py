@@ -1,0 +1,99 @@
+"""Periodic gaits of the multiple-shooting NLP, checked against the forward simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rspopt.errors import InputError, SolverFailure
+from rspopt.gait.periodic import solve_periodic_gait
+from rspopt.gait.problems import GaitObjective, PeriodicGaitProblem, TouchdownControl
+from rspopt.gait.schedule import Phase, StrideSchedule
+from rspopt.gait.transcription import GaitTranscription
+from rspopt.params import Biped, table1_recording
+from rspopt.simulate import InitialState, SimulationSettings, simulate_sprint
+
+SCHEDULE = StrideSchedule.biped(stance_bounds_s=(0.10, 0.30), flight_bounds_s=(0.10, 0.50))
+
+
+@pytest.fixture(scope="module")
+def sprinter() -> Biped:
+    """The Table 1 subject (Sprinter recording) wearing the Xtreme blade's K, D."""
+    rec = table1_recording("sprinter_1e90")
+    xt = table1_recording("xtreme").prosthetic
+    return Biped(66.5, rec.prosthetic, rec.intact).with_blade(K=xt.K, D=xt.D)
+
+
+@pytest.fixture(scope="module")
+def nlp() -> GaitTranscription:
+    return GaitTranscription(SCHEDULE)
+
+
+def reintegrate(sol, n_steps: int) -> np.ndarray:
+    """State after one stride from the simulator, minus the start (x shifted by the stride)."""
+    first = sol.phases[0].leg
+    res = simulate_sprint(sol.biped, InitialState(*sol.initial_state, first_leg=first),
+                          SimulationSettings(finish_distance_m=1e3, max_steps=n_steps + 1))
+    assert len(res.steps) == n_steps + 1, res.outcome
+    return res.steps.touchdown_state[n_steps] - sol.initial_state - np.array([sol.stride_length_m, 0, 0, 0])
+
+
+def test_schedule_constructors() -> None:
+    assert [p.leg for p in StrideSchedule.biped().phases] == ["prosthetic", None, "intact", None]
+    assert StrideSchedule.biped(first_leg="intact").first_leg == "intact"
+    assert StrideSchedule.biped(n_strides=2).n_steps == 4
+    assert [p.kind for p in StrideSchedule.one_leg().phases] == ["stance", "flight"]
+    with pytest.raises(InputError, match="alternate"):
+        StrideSchedule((Phase.flight(), Phase.stance("intact")))
+    with pytest.raises(InputError, match="max_duration_s"):
+        Phase.stance("intact", min_duration_s=0.3, max_duration_s=0.2)
+
+
+def test_control_free_gait_repeats_in_the_simulator(sprinter, nlp) -> None:
+    problem = PeriodicGaitProblem(sprinter, schedule=SCHEDULE, speed_m_per_s=7.11,
+                                  objective=GaitObjective(effort_weight=1.0, control_weight=0.01))
+    sol = solve_periodic_gait(problem, transcription=nlp).require_success()
+    assert sol.speed_m_per_s == pytest.approx(7.11, abs=1e-8)
+    err = reintegrate(sol, 2)
+    assert np.max(np.abs(err[:2])) < 1e-6  # m
+    assert np.max(np.abs(err[2:])) < 1e-6  # m/s
+    # Effort is the touchdown elastic energy, and in a periodic gait it pays for the losses.
+    e = sum(0.5 * sprinter.leg(l).K * sol.legs[l].touchdown_compression_m ** 2 for l in ("prosthetic", "intact"))
+    assert sol.effort_j == pytest.approx(e, rel=1e-9)
+    assert sol.effort_j > 0
+    # A warm start from the solution converges at once to the same gait.
+    again = solve_periodic_gait(problem, transcription=nlp, warm_start=sol).require_success()
+    assert again.iterations <= 10
+    assert again.objective == pytest.approx(sol.objective, rel=1e-7)
+
+
+def test_fixed_paper_control_has_no_periodic_gait(nlp) -> None:
+    # Table 1 control: the pre-compressed spring injects more energy than damping removes.
+    rec = table1_recording("sprinter_1e90")
+    problem = PeriodicGaitProblem(Biped(66.5, rec.prosthetic, rec.intact), schedule=SCHEDULE, speed_m_per_s=None,
+                                  control=TouchdownControl(free=False), objective=GaitObjective(effort_weight=0.0))
+    sol = solve_periodic_gait(problem, transcription=nlp)
+    assert not sol.success
+    assert sol.worst_family != ""
+    assert sol.worst_family in sol.message
+    try:
+        sol.require_success()
+    except SolverFailure as err:  # not pytest.raises: SolverFailure is a frozen dataclass
+        assert err.status == sol.status
+    else:
+        raise AssertionError("require_success() did not raise")
+
+
+def test_intact_first_schedule(sprinter) -> None:
+    sch = StrideSchedule.biped(first_leg="intact", stance_bounds_s=(0.10, 0.30), flight_bounds_s=(0.10, 0.50))
+    problem = PeriodicGaitProblem(sprinter, schedule=sch, speed_m_per_s=7.0,
+                                  objective=GaitObjective(effort_weight=1.0, control_weight=0.01))
+    sol = solve_periodic_gait(problem).require_success()
+    assert sol.phases[0].leg == "intact"
+    err = reintegrate(sol, 2)
+    assert np.max(np.abs(err)) < 1e-6
+
+
+def test_schedule_mismatch_is_an_input_error(sprinter, nlp) -> None:
+    with pytest.raises(InputError, match="schedule"):
+        nlp.solve(PeriodicGaitProblem(sprinter))

@@ -1,0 +1,80 @@
+"""Floquet multipliers of periodic SLIP gaits against a finite-differenced simulator apex map."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rspopt.gait.problems import GaitObjective, PeriodicGaitProblem, TouchdownControl
+from rspopt.gait.schedule import StrideSchedule
+from rspopt.gait.stability import continuation, floquet_multipliers
+from rspopt.gait.transcription import GaitTranscription
+from rspopt.params import Biped, LegParams
+from rspopt.simulate import InitialState, SimulationSettings, simulate_sprint
+
+M_KG, G = 80.0, 9.81
+ENERGY_J = M_KG * G * 1.0 + 0.5 * M_KG * 5.0**2  # apex height 1 m at 5 m/s
+
+
+def standard_slip(angle_deg: float) -> PeriodicGaitProblem:
+    """m = 80 kg, L0 = 1 m, k = 20 kN/m, no damping, touchdown at rest length."""
+    th = math.radians(angle_deg)
+    leg = LegParams(1.0, 2.0e4, 0.0, math.sin(th), th)
+    return PeriodicGaitProblem(Biped(M_KG, leg, leg), schedule=StrideSchedule.one_leg(), speed_m_per_s=None,
+                               energy_j=ENERGY_J, control=TouchdownControl(free=False),
+                               objective=GaitObjective(effort_weight=0.0))
+
+
+def apex_map(problem: PeriodicGaitProblem, y: float) -> float:
+    """Simulator: apex height after one stance from an apex at height y (energy fixed)."""
+    vx = math.sqrt(2 * (ENERGY_J / M_KG - G * y))
+    res = simulate_sprint(problem.biped, InitialState(0.0, y, vx, 0.0, "prosthetic"),
+                          SimulationSettings(finish_distance_m=100.0, max_steps=2))
+    lo = res.steps.liftoff_state[0]
+    return lo[1] + max(lo[3], 0.0) ** 2 / (2 * G)
+
+
+@pytest.fixture(scope="module")
+def nlp() -> GaitTranscription:
+    return GaitTranscription(StrideSchedule.one_leg())
+
+
+@pytest.mark.parametrize("angle_deg, stable", [(68.0, True), (70.0, False)])
+def test_standard_slip_multiplier_matches_the_simulator(nlp, angle_deg, stable) -> None:
+    problem = standard_slip(angle_deg)
+    sol = nlp.solve(problem).require_success()
+    apex = sol.apex_heights_m[0]
+    assert abs(apex_map(problem, apex) - apex) < 1e-6  # periodic in the simulator
+    fl = floquet_multipliers(sol, problem, transcription=nlp)
+    assert fl.conservative and np.min(np.abs(fl.multipliers - 1.0)) < 1e-6  # the energy multiplier
+    h = 1e-5
+    fd = (apex_map(problem, apex + h) - apex_map(problem, apex - h)) / (2 * h)
+    assert fl.nontrivial.size == 1
+    assert fl.nontrivial[0].real == pytest.approx(fd, abs=1e-3)
+    assert fl.stable is stable
+
+
+def test_damped_gait_multipliers_are_not_structural() -> None:
+    th = math.radians(68.0)
+    leg = LegParams(1.0, 2.0e4, 50.0, math.sin(th) - 0.01, th)
+    problem = PeriodicGaitProblem(Biped(M_KG, leg, leg), schedule=StrideSchedule.one_leg(), speed_m_per_s=None,
+                                  control=TouchdownControl(free=False), objective=GaitObjective(effort_weight=0.0))
+    nlp = GaitTranscription(problem.schedule)
+    sol = nlp.solve(problem)
+    if sol.success:
+        fl = floquet_multipliers(sol, problem, transcription=nlp)
+        assert not fl.conservative and fl.nontrivial.size == 2
+    else:
+        assert sol.worst_family
+
+
+def test_continuation_follows_one_branch(nlp) -> None:
+    angles = np.linspace(68.0, 69.0, 6)
+    seen = []
+    res = continuation(standard_slip, angles, transcription=nlp, callback=lambda i, v, s: seen.append(i))
+    assert res.all_succeeded and seen == list(range(6))
+    assert not res.jumps
+    assert np.all(np.abs(np.diff(res.branch_apex_m)) < 0.02)
+    assert all(s.iterations <= 15 for s in res.solutions[1:])  # warm-started
