@@ -656,7 +656,8 @@ def _paper_start(d: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for g in grid:
         w = (d - (mu + g * sd)) ** 2
         ww, wy = np.sum(w * w, axis=0), np.sum(w * y, axis=0)
-        a2 = np.maximum(wy / ww, 0.0)
+        # ww = 0 only when every d sits on the vertex (a constant d): no slope to fit there.
+        a2 = np.maximum(np.divide(wy, ww, out=np.zeros_like(wy), where=ww > 0), 0.0)
         e = a2 * a2 * ww - 2 * a2 * wy + yy
         better = e < best_e
         best_e[better] = e[better]
