@@ -421,10 +421,10 @@ class ComFromForce:
         mean over the trial (on a treadmill (0, 0, 0)).
     periodic:
         Steady running over many strides (a treadmill trial). Integration drift (from a small
-        error in mass or force offset, and the random walk of force noise) is removed by a
-        zero-lag high-pass of the integrated velocity and again of the position (2nd-order
-        Butterworth, forwards and backwards, cut-off ``drift_cutoff_hz``); the declared means are
-        then added back. Without it, an error of 1 % of body weight drifts the COM by metres in
+        error in mass or force offset, and the random walk of force noise) is removed from the
+        integrated velocity and again from the position: first the least-squares line, then a
+        zero-lag high-pass (2nd-order Butterworth, forwards and backwards, cut-off
+        ``drift_cutoff_hz``); the declared means are then added back. Without it, an error of 1 % of body weight drifts the COM by metres in
         30 s.
     drift_cutoff_hz:
         Cut-off of that high-pass, Hz; keep it well below the step frequency (~2.5-3.5 Hz in
@@ -553,10 +553,10 @@ def _orientation(
         if marker_pos is not None and cop is not None:
             fz = total[:, k] * up[k]
             loaded = fz > 0.5 * np.nanmax(fz)
-            cop_k = np.nanmedian(np.where(loaded[:, None], cop[:, :, k], np.nan))
-            mk = np.nanmedian(marker_pos[:, :, k])
-            if np.isfinite(cop_k) and np.isfinite(mk) and mk != cop_k:
-                up[k] = 1.0 if mk > cop_k else -1.0
+            cop_k = cop[loaded][:, :, k]
+            mk = marker_pos[:, :, k]
+            if np.isfinite(cop_k).any() and np.isfinite(mk).any():
+                up[k] = 1.0 if np.nanmedian(mk) > np.nanmedian(cop_k) else -1.0
     else:
         up = _axis_vector(vertical, file=file, field="vertical")
     negate = bool(total is not None and total.shape[0] > 0 and np.nanmean(total @ up) < 0)
@@ -1057,16 +1057,31 @@ def _lowpass(x: np.ndarray, rate_hz: float, cutoff_hz: float, *, file: Path) -> 
     sos = butter(2, cutoff_hz, fs=rate_hz, output="sos")
     if x.shape[0] <= 9:
         raise InputError("too few frames to filter (need > 9)", file=file, field="markers", value=x.shape[0])
-    return sosfiltfilt(sos, x, axis=0)
+    # Odd padding (scipy's default) continues a progressing position with its slope.
+    return sosfiltfilt(sos, x, axis=0, padlen=_padlen(x.shape[0], rate_hz, cutoff_hz))
+
+
+def _padlen(n: int, rate_hz: float, cutoff_hz: float) -> int:
+    # scipy's default pad (a few samples) leaves the filter's start-up transient, which decays
+    # with a time constant ~ 1/(2 pi f_c), inside the data; pad by 3 periods of f_c instead.
+    return int(min(n - 1, math.ceil(3.0 * rate_hz / cutoff_hz)))
 
 
 def _highpass(x: np.ndarray, rate_hz: float, cutoff_hz: float, *, file: Path) -> np.ndarray:
+    # The least-squares line is removed first: it is most of the drift (a constant acceleration
+    # error makes a velocity ramp), and a filter alone leaves transients of a ramp at the ends.
     if cutoff_hz >= 0.5 * rate_hz:
         raise InputError(f"cut-off must be below the Nyquist frequency {0.5 * rate_hz:g} Hz", file=file, field="com.drift_cutoff_hz", value=cutoff_hz)
     if x.shape[0] * cutoff_hz / rate_hz < 2.0:
         raise InputError("record too short for a periodic (high-passed) integration: fewer than 2 periods of the drift cut-off", file=file, field="com.periodic", value=x.shape[0] / rate_hz)
+    u = np.linspace(-1.0, 1.0, x.shape[0])
+    A = np.column_stack([np.ones_like(u), u])
+    x = x - A @ np.linalg.lstsq(A, x, rcond=None)[0]
     sos = butter(2, cutoff_hz, btype="highpass", fs=rate_hz, output="sos")
-    return sosfiltfilt(sos, x, axis=0)
+    # Mirror ("even") padding keeps the mean level of the oscillation in the pad; odd padding
+    # shifts it by twice the edge value, a step that the high-pass turns into a slow transient
+    # inside the data.
+    return sosfiltfilt(sos, x, axis=0, padlen=_padlen(x.shape[0], rate_hz, cutoff_hz), padtype="even")
 
 
 def _marker_com(trial: Trial, com: ComFromMarkers) -> tuple[np.ndarray, np.ndarray]:
