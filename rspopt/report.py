@@ -630,6 +630,14 @@ def generic_sections(data: RunData, *, skip: Iterable[str] = ()) -> list[Section
     items = [(k, v) for k, v in data.summary.items() if k not in skip]
     scalars = [(k, v) for k, v in items if _is_scalar(v) or (isinstance(v, list) and not any(isinstance(x, Mapping) for x in v))]
     blocks: list[Block] = []
+    comparison = data.summary.get("comparison")
+    if "comparison" not in skip and isinstance(comparison, list):
+        # The blade comparison is a contract of every kind, shown as its own table.
+        items = [(k, v) for k, v in items if k != "comparison"]
+        scalars = [(k, v) for k, v in scalars if k != "comparison"]
+        table = comparison_table(comparison)
+        if table is not None:
+            blocks.append(table)
     if scalars:
         blocks.append(Table(("", "value"), tuple((k, _summarise(v)) for k, v in scalars), caption="Values"))
     for k, v in items:
@@ -941,6 +949,9 @@ def identify_sections(data: RunData) -> list[Section]:
         fe_rows.append((leg, _pm(fit.get("force_error_pct_mean"), fit.get("force_error_pct_sd")), _paper_force_error(leg),
                         fmt(fit.get("n_stances")), fmt(fit.get("status"), missing="not reported"),
                         fmt(fit.get("iterations"))))
+        st = fit.get("status")
+        if isinstance(st, str) and st.strip().lower() not in _CONVERGED:
+            findings.insert(0, f"{leg}: Ipopt did not converge ({st}); its parameters are not an identification.")
         m = _finite(fit.get("force_error_pct_mean"))
         if m is not None:
             findings.append(f"{leg}: force-fit error {_pm(fit.get('force_error_pct_mean'), fit.get('force_error_pct_sd'))} % "

@@ -1,0 +1,337 @@
+"""Reports: built from a run folder alone, honest about failures, every figure embedded and shown.
+
+The forward run folder is made once by the real command line on the shipped problem. Headless
+Chromium (Debian's ``chromium``) opens each report with the network mapped away, checks that
+every image decoded and takes a screenshot; without Chromium those tests skip and say why.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import json
+import os
+import re
+import shutil
+import struct
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rspopt import report as rp
+from rspopt.cli import main
+from rspopt.errors import InputError
+
+REPO = Path(__file__).resolve().parents[1]
+FORWARD = REPO / "problems" / "paper_forward.toml"
+
+# A word that would mean a missing number leaked into a cell or a sentence.
+LEAK = re.compile(r"(?<![\w.])(nan|NaN|None|null|inf)(?![\w.])")
+
+
+@pytest.fixture(scope="module")
+def forward_run(tmp_path_factory) -> Path:
+    """The shipped paper_forward problem solved by ``rspopt solve`` (about 2 s)."""
+    res = tmp_path_factory.mktemp("results")
+    assert main(["solve", str(FORWARD), "--results-dir", str(res), "--quiet"]) == 0
+    return res / "paper_forward"
+
+
+def _copy_run(src: Path, dst: Path, **changes) -> Path:
+    """A copy of a run folder with top-level summary keys replaced."""
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("report.*"))
+    s = json.loads((dst / "summary.json").read_text())
+    s.update(changes)
+    (dst / "summary.json").write_text(json.dumps(s))
+    return dst
+
+
+def _visible_text(page: str) -> str:
+    """The page's text without tags and without embedded image data."""
+    page = re.sub(r'src="data:[^"]*"', "", page)
+    page = re.sub(r"<style>.*?</style>", "", page, flags=re.S)
+    return re.sub(r"<[^>]+>", " ", page)
+
+
+def _body_before_first_section(page: str) -> str:
+    return page[page.index("<body>"): page.index("<h2>")]
+
+
+# ----------------------------------------------------------------------------------------
+# Content, from the folder alone
+# ----------------------------------------------------------------------------------------
+
+
+def test_forward_report_shows_the_runs_numbers_and_every_figure(forward_run):
+    paths = rp.build_report(forward_run)
+    assert paths.html == forward_run / "report.html" and paths.markdown == forward_run / "report.md"
+    page = paths.html.read_text()
+    summary = json.loads((forward_run / "summary.json").read_text())
+
+    # Every PNG of the folder is embedded byte for byte, and nothing is fetched from outside.
+    pngs = sorted(forward_run.rglob("*.png"))
+    embedded = [base64.b64decode(m) for m in re.findall(r'src="data:image/png;base64,([^"]+)"', page)]
+    assert len(embedded) == len(pngs) >= 7
+    assert sorted(embedded) == sorted(p.read_bytes() for p in pngs)
+    assert not re.search(r"(src|href)=\"(?!data:)|<link|<script|url\(|@import", page)
+    assert page.count("<figcaption>") == len(pngs)
+
+    text = _visible_text(page)
+    assert not LEAK.search(text), LEAK.search(text)
+    assert ">OK<" in _body_before_first_section(page)
+    for blade, t in summary["sprint_time_s"].items():
+        assert f"{t:.3f}" in text, blade
+    assert "8.53" in text and "9.33" in text
+    verdict = "yes" if all(summary["higher_K_is_faster"].values()) else "no"
+    assert f"Higher K is faster: {verdict}" in text
+    ff = summary["damping_scan"]["sprinter_1e90"]["first_fall_D_ns_per_m"]
+    assert f"D = {ff:.0f} N s/m" in text
+    assert "problem.toml" in text and "<details>" in page
+
+    md = paths.markdown.read_text()
+    refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert sorted(refs) == sorted(p.relative_to(forward_run).as_posix() for p in pngs)
+    assert all((forward_run / r).is_file() for r in refs)
+    assert "data:image" not in md and not LEAK.search(md.split("<details>")[0])
+    assert md.startswith("# rspopt report: paper_forward\n\n> **Status: OK**")
+
+
+def test_report_never_solves_again(forward_run, tmp_path, monkeypatch):
+    run = _copy_run(forward_run, tmp_path / "run")
+
+    def forbidden(*_, **__):
+        raise AssertionError("a report must not simulate")
+
+    import rspopt.simulate
+
+    monkeypatch.setattr(rspopt.simulate, "simulate_sprint", forbidden)
+    monkeypatch.setattr(rspopt.simulate, "sprint_time_grid", forbidden)
+    for p in run.rglob("*.npz"):
+        p.unlink()  # the report reads summary, problem, CSVs and PNGs only
+    paths = rp.build_report(run, formats=("md",))
+    assert paths.html is None and paths.markdown.is_file()
+
+
+def test_blade_comparison_is_derived_from_the_step_tables(forward_run):
+    """The derived row against an independent numpy reading of steps/<blade>.csv."""
+    with (forward_run / "steps" / "sprinter_1e90.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    leg = np.array([r["leg"] for r in rows])
+    col = {k: np.array([float(r[k]) for r in rows]) for k in rows[0] if k != "leg"}
+    p, i = leg == "prosthetic", leg == "intact"
+    st_p, st_i = col["stance_time_s"][p].mean(), col["stance_time_s"][i].mean()
+    last = np.flatnonzero(p)[-2:]
+    v_p = np.diff(col["x_touchdown_m"][last])[0] / np.diff(col["t_touchdown_s"][last])[0]
+    last = np.flatnonzero(i)[-2:]
+    v_i = np.diff(col["x_touchdown_m"][last])[0] / np.diff(col["t_touchdown_s"][last])[0]
+
+    steps = {k: [r[k] for r in rows] for k in rows[0]}
+    row = rp.comparison_row_from_steps("Sprinter 1E90", K_n_per_m=16900.0, D_ns_per_m=8.77, sprint_time_s=8.5,
+                                       steps=steps, outcome="finished")
+    assert row["peak_force_n"] == pytest.approx(col["peak_force_n"][p].max(), rel=1e-12)
+    assert row["step_asymmetry_pct"] == pytest.approx(200 * (st_p - st_i) / (st_p + st_i), rel=1e-12)
+    assert row["final_speed_m_per_s"] == pytest.approx(max(v_p, v_i), rel=1e-12)
+    # The peak force in a stance is |F| of the SLIP: at least body weight (66.5 kg) during running.
+    assert row["peak_force_n"] > 66.5 * 9.81
+
+
+def test_comparison_table_takes_whatever_columns_rows_have():
+    rows = [
+        {"blade": "optimised", "K_n_per_m": 14000.0, "D_ns_per_m": 0.0, "sprint_time_s": 8.1, "peak_hip_torque_nm": 312.4,
+         "design_margin": 0.25},
+        {"blade": "Sprinter 1E90", "K_n_per_m": 16900.0, "D_ns_per_m": 8.77, "sprint_time_s": None, "fell": True},
+    ]
+    t = rp.comparison_table(rows)
+    assert t.columns == ("blade", "K (kN/m)", "D (N s/m)", "100 m time (s)", "peak hip torque (N m)", "design_margin")
+    assert t.rows[0] == ("optimised", "14.0", "0.00", "8.100", "312", "0.25")
+    assert t.rows[1] == ("Sprinter 1E90", "16.9", "8.77", "fell", "-", "-")
+    assert rp.comparison_table([]) is None
+
+
+# ----------------------------------------------------------------------------------------
+# Honest status at the top
+# ----------------------------------------------------------------------------------------
+
+
+def test_failed_run_says_so_at_the_top(forward_run, tmp_path):
+    run = _copy_run(forward_run, tmp_path / "failed", success=False,
+                    messages=["K x D sweep: 3 blades crashed the integrator"])
+    paths = rp.build_report(run)
+    top = _body_before_first_section(paths.html.read_text())
+    assert 'class="banner failed"' in top and "FAILED" in top and "3 blades crashed" in top
+    md = paths.markdown.read_text()
+    assert md.splitlines()[2] == "> **Status: FAILED**" and "3 blades crashed" in md.split("## ")[0]
+
+
+def test_a_blade_that_fell_reads_fell_not_a_number(forward_run, tmp_path):
+    s = json.loads((forward_run / "summary.json").read_text())
+    s["sprint_time_s"]["xtreme"] = None
+    s["outcome"]["xtreme"] = "fell"
+    s["mean_speed_m_per_s"]["xtreme"] = None
+    s["paper"]["xtreme"]["relative_difference"] = None
+    run = _copy_run(forward_run, tmp_path / "fell", sprint_time_s=s["sprint_time_s"], outcome=s["outcome"],
+                    mean_speed_m_per_s=s["mean_speed_m_per_s"], paper=s["paper"], messages=["Xtreme: fell after 9 steps"])
+    page = rp.build_report(run, formats=("html",)).html.read_text()
+    text = _visible_text(page)
+    assert not LEAK.search(text)
+    assert re.search(r"Xtreme</td>(<td>[^<]*</td>){2}<td>fell</td>", page)
+    assert "Xtreme did not finish: fell." in text
+    assert 'class="banner warning"' in _body_before_first_section(page)
+
+
+def _identify_run(tmp_path: Path, *, status: str = "Solve_Succeeded") -> Path:
+    run = tmp_path / "identify"
+    run.mkdir()
+    summary = {
+        "kind": "identify", "name": "synthetic_identify", "success": True, "messages": [],
+        "legs": {
+            "prosthetic": {"L0": 1.052, "K": 16750.0, "D": 9.9, "sd": {"L0": 0.004, "K": 310.0, "D": 2.1},
+                           "ci": {"L0": [1.045, 1.060], "K": [16200.0, 17400.0], "D": [5.8, 14.0]},
+                           "force_error_pct_mean": 9.8, "force_error_pct_sd": 5.9, "status": "Solve_Succeeded",
+                           "iterations": 14, "n_stances": 12},
+            # A leg with most keys missing must still render.
+            "intact": {"L0": 1.061, "K": None, "status": status},
+        },
+        "truth": {"prosthetic": {"L0": 1.05, "K": 16900.0, "D": 8.77}},
+    }
+    (run / "summary.json").write_text(json.dumps(summary))
+    return run
+
+
+def test_identify_report_compares_recovered_with_true_legs(tmp_path):
+    run = _identify_run(tmp_path)
+    page = rp.build_report(run).html.read_text()
+    text = _visible_text(page)
+    assert not LEAK.search(text)
+    assert "16.75" in text and "16.90" in text and "16.20 .. 17.40" in text   # K in kN/m: recovered, true, CI
+    assert "-0.9" in text                                                  # (16750 - 16900) / 16900
+    assert "9.8 ± 5.9" in text and "10.4 ± 6.5" in text
+    assert ">OK<" in _body_before_first_section(page)
+
+
+def test_non_converged_solver_says_not_converged(tmp_path):
+    run = _identify_run(tmp_path, status="Maximum_Iterations_Exceeded")
+    paths = rp.build_report(run)
+    top = _body_before_first_section(paths.html.read_text())
+    assert "NOT CONVERGED" in top and "legs.intact: solver status Maximum_Iterations_Exceeded" in top
+    assert "NOT CONVERGED" in paths.markdown.read_text().split("## ")[0]
+
+
+def test_run_status_rules():
+    assert rp.run_status({"success": True, "messages": []}).level == "ok"
+    assert rp.run_status({"messages": []}).headline == "FAILED"             # no success flag: not finished
+    s = rp.run_status({"success": False, "solver": {"return_status": "Solved_To_Acceptable_Level"}})
+    assert s.headline == "FAILED / NOT CONVERGED" and "solver: solver status Solved_To_Acceptable_Level" in s.messages
+    assert rp.run_status({"success": True, "stages": [{"success": False}]}).headline == "NOT CONVERGED"
+
+
+# ----------------------------------------------------------------------------------------
+# New kinds render before they have a renderer
+# ----------------------------------------------------------------------------------------
+
+
+def test_unknown_kind_renders_everything_sensibly(tmp_path):
+    run = tmp_path / "codesign"
+    run.mkdir()
+    summary = {
+        "kind": "codesign", "name": "codesign_demo", "success": True, "messages": [],
+        "objective_s": 8.123456, "iterations": 41, "converged": True,
+        "solver": {"return_status": "Solve_Succeeded", "iter_count": 41, "constraint_violation": 3e-9},
+        "blade": {"K_n_per_m": 14200.0, "D_ns_per_m": float("nan")},
+        "per_step": {"s1": {"force_n": 2010.5, "time_s": 0.09}, "s2": {"force_n": 1990.0}},
+        "profile": list(np.linspace(0.0, 1.0, 50)),
+        "map": [[1.0, None], [2.0, 3.0]],
+        "comparison": [{"blade": "optimised", "K_n_per_m": 14200.0, "sprint_time_s": 8.12}],
+    }
+    (run / "summary.json").write_text(json.dumps(summary).replace("NaN", "null"))
+    (run / "problem.toml").write_text('name = "codesign_demo"\nkind = "codesign"\n')
+    shutil.copy(Path(__file__).parent.parent / "rspopt" / "presets" / "table1.toml", run / "not_a_figure.toml")
+    page = rp.build_report(run).html.read_text()
+    text = _visible_text(page)
+    assert not LEAK.search(text)
+    for shown in ("8.123", "41", "14,200", "2,010", "50 values, 0 .. 1", "2 x 2 values, 1 .. 3, 1 missing",
+                  "Solve_Succeeded", "codesign_demo"):
+        assert shown in text, shown
+    assert re.search(r"<td>optimised</td><td>14.2</td><td>8.120</td>", page)  # the comparison contract
+
+
+def test_figures_that_no_renderer_placed_still_appear(forward_run, tmp_path):
+    run = _copy_run(forward_run, tmp_path / "extra")
+    (run / "figs").mkdir()
+    shutil.copy(run / "com_paths.png", run / "figs" / "fig7_hip_torque.png")
+    md = rp.build_report(run, formats=("md",)).markdown.read_text()
+    assert "![Fig. 7: hip torque.](figs/fig7_hip_torque.png)" in md
+
+
+def test_bad_input_names_the_folder_and_field(tmp_path):
+    with pytest.raises(InputError, match="no summary.json"):
+        rp.build_report(tmp_path)
+    (tmp_path / "summary.json").write_text("{")
+    with pytest.raises(InputError, match="not valid JSON"):
+        rp.build_report(tmp_path)
+    (tmp_path / "summary.json").write_text("{}")
+    with pytest.raises(InputError, match="formats = 'pdf'"):
+        rp.build_report(tmp_path, formats=("pdf",))
+
+
+def test_fmt_never_prints_nan():
+    assert [rp.fmt(v) for v in (None, float("nan"), float("inf"), np.float64("nan"))] == ["-"] * 4
+    assert rp.fmt(float("nan"), missing="fell") == "fell"
+    assert rp.fmt(0.75) == "0.75" and rp.fmt(16900.0) == "16,900" and rp.fmt(2.5e-6) == "2.500e-06"
+    assert rp.fmt(16900.0, 1, scale=1e-3) == "16.9" and rp.fmt(False) == "no" and rp.fmt(12) == "12"
+
+
+# ----------------------------------------------------------------------------------------
+# The page in a real browser
+# ----------------------------------------------------------------------------------------
+
+
+def _chromium() -> str | None:
+    for name in (os.environ.get("RSPOPT_CHROMIUM"), "chromium", "chromium-browser", "google-chrome"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+# Written into a copy of the page only: the reports themselves hold no script.
+_IMAGE_CHECK = ("<script>window.addEventListener('load',()=>{const im=[...document.images];"
+                "const ok=im.filter(i=>i.complete&&i.naturalWidth>0).length;"
+                "document.title='IMAGES '+ok+'/'+im.length;});</script>")
+
+
+def _open_in_chromium(page: Path, tmp: Path) -> tuple[str, Path]:
+    """Load the page once: returns the title set by the image check and the screenshot path."""
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("chromium is not installed (Debian: apt-get install chromium); report not opened in a browser")
+    probe = tmp / "probe.html"
+    probe.write_text(page.read_text().replace("</body>", _IMAGE_CHECK + "</body>"))
+    shot = tmp / f"{page.parent.name}.png"
+    cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           f"--user-data-dir={tmp / 'profile'}", "--host-resolver-rules=MAP * ~NOTFOUND",  # no network at all
+           "--window-size=1200,3000", f"--screenshot={shot}", "--virtual-time-budget=5000", "--dump-dom",
+           probe.as_uri()]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=90)
+    assert done.returncode == 0, done.stderr[-2000:]
+    title = re.search(r"<title>([^<]*)</title>", done.stdout)
+    return (title.group(1) if title else ""), shot
+
+
+@pytest.mark.parametrize("which", ["forward", "failed_identify"])
+def test_report_opens_in_chromium_with_every_figure(which, forward_run, tmp_path):
+    run = forward_run if which == "forward" else _identify_run(tmp_path, status="Infeasible_Problem_Detected")
+    if which == "failed_identify":
+        shutil.copy(forward_run / "com_paths.png", run / "force_length_prosthetic.png")
+    page = rp.build_report(run, formats=("html",)).html
+    n = len(list(run.rglob("*.png")))
+    title, shot = _open_in_chromium(page, tmp_path)
+    assert title == f"IMAGES {n}/{n}"
+    data = shot.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and struct.unpack(">II", data[16:24]) == (1200, 3000)
+    keep = os.environ.get("RSPOPT_SCREENSHOT_DIR")  # to look at the page by eye
+    if keep:
+        Path(keep).mkdir(parents=True, exist_ok=True)
+        shutil.copy(shot, Path(keep) / f"report_{which}.png")
