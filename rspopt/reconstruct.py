@@ -11,9 +11,9 @@ the kinematic constraint that the contact markers stay at the centre of pressure
 
 Conventions (stated, because the paper leaves them open)
 --------------------------------------------------------
-* **Origin.** Every map predicts a marker *relative to the COP*: marker = COP + M. This makes a
-  map translation invariant along the track (the same map serves every step of a 100 m sprint)
-  and makes a marker at the contact point exactly representable (M = 0). The paper's form is a
+* **Origin.** The paper's form predicts a marker *relative to the COP*: marker = COP + M. This
+  makes a map translation invariant along the track (the same map serves every step of a 100 m
+  sprint) and makes a marker at the contact point exactly representable (M = 0). The paper's form is a
   square, so it only represents non-negative offsets; with ``origin_margin_m`` set (the default)
   each marker and axis gets a stated constant origin ``o_ij = min_t (P_mar - P_COP) - margin``
   below the training data, and the paper's form fits ``P_mar - P_COP - o_ij >= margin``. With
@@ -25,11 +25,18 @@ Conventions (stated, because the paper leaves them open)
   the *next* one (``flight_cop="next"``, label ``"flight:L"`` before the stance of ``L``). Frames
   with no such stance (before the first or after the last contact) are left out and
   :attr:`SlipInputs.frame` says which frames were kept.
-* **General quadratic.** ``marker_ij - COP_j = c0 + c^T z + z^T Q z`` with the feature vector
-  ``z = (P_COM - P_COP, V_COM)`` (all axes; ``features`` chooses the blocks), standardised by
-  the training mean and SD. It is linear least squares, posed as the same kind of Ipopt NLP with
-  a small ridge penalty on the non-constant terms (``ridge``, relative to unit-variance
-  features) that keeps the fit unique when the SLIP state of a phase lies close to a curve.
+* **General quadratic.** ``marker_ij - COM_j = c0 + c^T z + z^T Q z`` with the feature vector
+  ``z = (P_COM - P_COP)`` by default, optionally with ``V_COM`` (all axes; ``features`` chooses
+  the blocks), standardised by the training mean and SD. With ``P_COM - P_COP`` among the
+  features, the COM and the COP as reference give the same fit (the difference is linear in
+  ``z``), and the form contains Eq. 3, so it is never worse on its training data. The COM is
+  the reference because of what happens outside the training data: a feature beyond the range
+  seen in training is held at the nearest bound (a quadratic is not extrapolated), so a flight
+  longer than any in training keeps the body's last configuration around the COM instead of
+  leaving it behind at the old COP; :attr:`ReconstructedMotion.outside_training_fraction` says
+  how often that happened. The fit is linear least squares, posed as the same kind of Ipopt NLP
+  with a small ridge penalty on the non-constant terms (``ridge``, relative to unit-variance
+  features) that keeps it unique when the SLIP state of a phase lies close to a curve.
 * **Contact constraint.** :class:`ContactConstraint` pins chosen markers (the blade tip, the
   toe) to the COP (plus a fixed offset) within ``tolerance_m`` in stance. It is applied as a
   projection: the closed-form solution of ``min |p - p_map|^2  s.t. |p - anchor| <= tol``
@@ -42,10 +49,12 @@ the blade, in stance).
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal, Mapping, Sequence
 
 import casadi as ca
@@ -66,7 +75,9 @@ __all__ = [
     "ContactPoint",
     "ContactConstraint",
     "ReconstructedMotion",
+    "CrossValidation",
     "fit_marker_map",
+    "cross_validate",
     "reconstruct",
     "marker_errors",
 ]
@@ -381,6 +392,8 @@ class PaperPhaseMap:
     negative_fraction:
         ``(k, d)`` fraction of the training frames where ``P_mar - P_COP - o`` was negative,
         i.e. the square cannot represent them (always 0 with an origin margin).
+    lower, upper:
+        ``(d,)`` range of COM - COP in training, m.
     """
 
     phase: str
@@ -389,18 +402,29 @@ class PaperPhaseMap:
     origin_m: np.ndarray
     negative_fraction: np.ndarray
 
-    def offsets(self, inputs: SlipInputs, mask: np.ndarray) -> np.ndarray:
-        """``(n_mask, k, d)`` marker positions relative to the COP on the frames of ``mask``."""
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def positions(self, inputs: SlipInputs, mask: np.ndarray) -> np.ndarray:
+        """``(n_mask, k, d)`` marker positions, m, on the frames of ``mask`` (Eq. 3 as it is,
+        also outside the training range)."""
         dvec = (inputs.com_m - inputs.cop_m)[mask]
-        return self.origin_m[None] + (self.alpha[None] * dvec[:, None, :] + self.beta[None]) ** 2
+        rel = self.origin_m[None] + (self.alpha[None] * dvec[:, None, :] + self.beta[None]) ** 2
+        return inputs.cop_m[mask][:, None, :] + rel
+
+    def outside(self, inputs: SlipInputs, mask: np.ndarray) -> np.ndarray:
+        """``(n_mask,)`` True where COM - COP lies outside the range seen in training."""
+        dvec = (inputs.com_m - inputs.cop_m)[mask]
+        return np.any((dvec < self.lower) | (dvec > self.upper), axis=1)
 
 
 @dataclass(frozen=True)
 class QuadraticPhaseMap:
-    """General quadratic for one phase: ``P_mar,ij - P_COP,j = c0 + c^T s + s^T Q s``.
+    """General quadratic for one phase: ``P_mar,ij - P_COM,j = c0 + c^T s + s^T Q s``.
 
-    ``s = (z - center) / scale`` is the standardised feature vector (see
-    :meth:`SlipInputs.features`); the monomials are ``1, s_a, s_a s_b (a <= b)`` in that order.
+    ``s = (clip(z, lower, upper) - center) / scale`` is the standardised feature vector (see
+    :meth:`SlipInputs.features`), held to the training range; the monomials are
+    ``1, s_a, s_a s_b (a <= b)`` in that order.
 
     Attributes
     ----------
@@ -410,23 +434,42 @@ class QuadraticPhaseMap:
         ``(q, k, d)`` coefficients of the monomials, m.
     center, scale:
         ``(p,)`` mean and SD of the training features (SD 1 where a feature is constant).
+    lower, upper:
+        ``(p,)`` range of the training features.
+    features:
+        Feature blocks ``z`` is made of.
     """
 
     phase: str
     coef: np.ndarray
     center: np.ndarray
     scale: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    features: tuple[str, ...]
 
-    def offsets(self, features: np.ndarray) -> np.ndarray:
-        """``(n, k, d)`` marker positions relative to the COP from the ``(n, p)`` features."""
-        basis = _quadratic_basis((features - self.center) / self.scale)
-        return np.einsum("nq,qkd->nkd", basis, self.coef)
+    def positions(self, inputs: SlipInputs, mask: np.ndarray) -> np.ndarray:
+        """``(n_mask, k, d)`` marker positions, m, on the frames of ``mask``."""
+        z = np.clip(inputs.features(self.features)[mask], self.lower, self.upper)
+        basis = _quadratic_basis((z - self.center) / self.scale)
+        return inputs.com_m[mask][:, None, :] + np.einsum("nq,qkd->nkd", basis, self.coef)
+
+    def outside(self, inputs: SlipInputs, mask: np.ndarray) -> np.ndarray:
+        """``(n_mask,)`` True where a feature lies outside the training range (and is clipped)."""
+        z = inputs.features(self.features)[mask]
+        return np.any((z < self.lower) | (z > self.upper), axis=1)
 
 
 def _quadratic_basis(s: np.ndarray) -> np.ndarray:
     n, p = s.shape
     iu, ju = np.triu_indices(p)
     return np.hstack([np.ones((n, 1)), s, s[:, iu] * s[:, ju]])
+
+
+_ARRAYS = {
+    "paper": ("alpha", "beta", "origin_m", "negative_fraction", "lower", "upper"),
+    "quadratic": ("coef", "center", "scale", "lower", "upper"),
+}
 
 
 @dataclass(frozen=True)
@@ -472,14 +515,53 @@ class MarkerMap:
         if unknown:
             raise InputError(f"no map for this phase (fitted: {', '.join(known)})", file=inputs.source or None, field="phase", value=unknown[0])
         out = np.empty((inputs.n_frames, len(self.marker_names), self.dim))
-        z = inputs.features(self.features) if self.form == "quadratic" else None
         for pm in self.phases:
             mask = inputs.phase_mask(pm.phase)
-            if not mask.any():
-                continue
-            rel = pm.offsets(z[mask]) if isinstance(pm, QuadraticPhaseMap) else pm.offsets(inputs, mask)
-            out[mask] = inputs.cop_m[mask][:, None, :] + rel
+            if mask.any():
+                out[mask] = pm.positions(inputs, mask)
         return out
+
+    def outside_training(self, inputs: SlipInputs) -> np.ndarray:
+        """``(n,)`` True on frames whose SLIP state lies outside the range the map was fitted on."""
+        out = np.zeros(inputs.n_frames, dtype=bool)
+        for pm in self.phases:
+            mask = inputs.phase_mask(pm.phase)
+            if mask.any():
+                out[mask] = pm.outside(inputs, mask)
+        return out
+
+
+    def save(self, path: str | Path) -> Path:
+        """Write the map to an ``.npz`` file (coefficients as arrays, the rest as JSON)."""
+        path = Path(path)
+        arrays: dict[str, np.ndarray] = {}
+        for i, pm in enumerate(self.phases):
+            for name in _ARRAYS[self.form]:
+                arrays[f"p{i}_{name}"] = getattr(pm, name)
+        meta = {"form": self.form, "marker_names": list(self.marker_names), "dim": self.dim,
+                "features": list(self.features), "phases": [pm.phase for pm in self.phases]}
+        with open(path, "wb") as fh:
+            np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> "MarkerMap":
+        """Read a map written by :meth:`save`; a file that is not one raises :class:`InputError`."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                arrays = {k: z[k] for k in z.files if k != "meta"}
+            phases = []
+            for i, ph in enumerate(meta["phases"]):
+                values = {n: _readonly(arrays[f"p{i}_{n}"]) for n in _ARRAYS[meta["form"]]}
+                if meta["form"] == "paper":
+                    phases.append(PaperPhaseMap(phase=ph, **values))
+                else:
+                    phases.append(QuadraticPhaseMap(phase=ph, features=tuple(meta["features"]), **values))
+            return cls(form=meta["form"], marker_names=tuple(meta["marker_names"]), dim=int(meta["dim"]),
+                       features=tuple(meta["features"]), phases=tuple(phases))
+        except (OSError, ValueError, KeyError) as err:
+            raise InputError(f"not a marker map file ({err})", file=path) from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -677,7 +759,8 @@ def _fit_paper_phase(phase: str, inputs: SlipInputs, markers: np.ndarray, mask: 
     rel = markers[mask] - inputs.cop_m[mask][:, None, :]
     origin = np.zeros((k, d)) if origin_margin_m is None else rel.min(axis=0) - origin_margin_m
     y = (rel - origin[None]).reshape(n, k * d)
-    dv = np.repeat((inputs.com_m - inputs.cop_m)[mask][:, None, :], k, axis=1).reshape(n, k * d)
+    dv_frames = (inputs.com_m - inputs.cop_m)[mask]
+    dv = np.repeat(dv_frames[:, None, :], k, axis=1).reshape(n, k * d)
     a0, b0 = _paper_start(dv, y)
     # E_m of Eq. 2 written exactly through the moments of the data, so the NLP has 2 k d
     # variables and a block-diagonal Hessian whatever the number of frames.
@@ -702,6 +785,8 @@ def _fit_paper_phase(phase: str, inputs: SlipInputs, markers: np.ndarray, mask: 
         beta=_readonly(beta.reshape(k, d)),
         origin_m=_readonly(origin),
         negative_fraction=_readonly(np.mean(y < 0, axis=0).reshape(k, d)),
+        lower=_readonly(dv_frames.min(axis=0)),
+        upper=_readonly(dv_frames.max(axis=0)),
     )
     stats = SolveStats(phase=phase, form="paper", objective_m2=float(np.sum(resid**2) / n),
                        n_frames=n, n_variables=2 * m, **info)
@@ -718,7 +803,7 @@ def _fit_quadratic_phase(phase: str, inputs: SlipInputs, markers: np.ndarray, ma
     scale = np.where(scale > 1e-12, scale, 1.0)
     A = _quadratic_basis((z - center) / scale)
     q = A.shape[1]
-    y = (markers[mask] - inputs.cop_m[mask][:, None, :]).reshape(n, k * d)
+    y = (markers[mask] - inputs.com_m[mask][:, None, :]).reshape(n, k * d)
     m = k * d
     # Normal equations with a ridge on every term but the constant: unique even when the
     # phase's states lie near a curve, and negligible (relative to unit-variance features)
@@ -733,7 +818,9 @@ def _fit_quadratic_phase(phase: str, inputs: SlipInputs, markers: np.ndarray, ma
     xs, info = _ipopt(f"quadratic_{phase}", x, f, np.zeros(q * m), max_iter)
     coef = xs.reshape(m, q).T
     resid = A @ coef - y
-    qm = QuadraticPhaseMap(phase=phase, coef=_readonly(coef.reshape(q, k, d)), center=_readonly(center), scale=_readonly(scale))
+    qm = QuadraticPhaseMap(phase=phase, coef=_readonly(coef.reshape(q, k, d)), center=_readonly(center),
+                           scale=_readonly(scale), lower=_readonly(z.min(axis=0)), upper=_readonly(z.max(axis=0)),
+                           features=blocks)
     stats = SolveStats(phase=phase, form="quadratic", objective_m2=float(np.sum(resid**2) / n),
                        n_frames=n, n_variables=q * m, **info)
     return qm, stats
@@ -860,6 +947,86 @@ def fit_marker_map(
     )
 
 
+@dataclass(frozen=True)
+class CrossValidation:
+    """Leave-one-contact-out errors: what a map does on steps it was not fitted on.
+
+    Attributes
+    ----------
+    errors, stance_errors:
+        Errors of every frame predicted by the fit that left its contact out (all frames /
+        stance frames).
+    n_folds:
+        Number of contacts left out in turn.
+    success:
+        True when every fold's NLPs converged.
+    statuses:
+        Distinct Ipopt statuses over the folds.
+    """
+
+    errors: MarkerErrors
+    stance_errors: MarkerErrors | None
+    n_folds: int
+    success: bool
+    statuses: tuple[str, ...]
+
+
+def _contacts(inputs: SlipInputs) -> np.ndarray:
+    """Contact index per frame: a new contact where the leg of the label changes or the COP
+    jumps by more than 5 cm (a new foothold; a measured COP moves less per frame)."""
+    leg = [p.split(":", 1)[-1] for p in inputs.phase]
+    jump = np.r_[False, np.linalg.norm(np.diff(inputs.cop_m, axis=0), axis=1) > 0.05]
+    new = jump | np.r_[False, [a != b for a, b in zip(leg[1:], leg[:-1])]]
+    return np.cumsum(new)
+
+
+def cross_validate(
+    markers_m: np.ndarray,
+    inputs: SlipInputs,
+    *,
+    marker_names: Sequence[str],
+    **fit_options,
+) -> CrossValidation:
+    """Leave-one-contact-out cross-validation of :func:`fit_marker_map`.
+
+    Each contact (a stance and the flight that shares its COP) is predicted by a map fitted on
+    all the other contacts, with the same ``fit_options``. This is the error to expect on a
+    new step of the same gait; in-sample errors are optimistic, the more so the more
+    features the quadratic form has.
+
+    Raises
+    ------
+    InputError
+        With fewer than two contacts, or when leaving a contact out removes the last frames of
+        a phase.
+    """
+    markers, names = _check_markers(markers_m, marker_names, inputs)
+    group = _contacts(inputs)
+    folds = np.unique(group)
+    if folds.size < 2:
+        raise InputError("cross-validation needs at least two contacts", file=inputs.source or None, field="phase")
+    pred = np.full(markers.shape, np.nan)
+    ok, statuses = True, set()
+    for g in folds:
+        out = group == g
+        train = inputs.subset(~out)
+        test = inputs.subset(out)
+        lacking = [p for p in test.phase_names() if p not in train.phase_names()]
+        if lacking:
+            raise InputError("only one contact has this phase: nothing to fit it on", file=inputs.source or None, field="phase", value=lacking[0])
+        fit = fit_marker_map(markers[~out], train, marker_names=names, phases=test.phase_names(), **fit_options)
+        ok &= fit.success
+        statuses.update(s.status for s in fit.solves)
+        pred[out] = fit.map.predict(test)
+    return CrossValidation(
+        errors=marker_errors(pred, markers, names),
+        stance_errors=marker_errors(pred, markers, names, mask=inputs.in_stance) if inputs.in_stance.any() else None,
+        n_folds=int(folds.size),
+        success=bool(ok),
+        statuses=tuple(sorted(statuses)),
+    )
+
+
 # --------------------------------------------------------------------------------------------
 # Applying a map with the COP constraint
 # --------------------------------------------------------------------------------------------
@@ -962,6 +1129,9 @@ class ReconstructedMotion:
         a constraint); at most ``tolerance_m`` by construction.
     max_correction_m:
         Largest displacement the projection applied to a marker, m (0 without a constraint).
+    outside_training_fraction:
+        Fraction of frames whose SLIP state lies outside the range the map was fitted on
+        (there the quadratic form holds its features at the range's bounds).
     """
 
     t_s: np.ndarray
@@ -971,6 +1141,7 @@ class ReconstructedMotion:
     in_stance: np.ndarray
     max_contact_distance_m: float
     max_correction_m: float
+    outside_training_fraction: float
 
 
 def reconstruct(
@@ -1018,4 +1189,5 @@ def reconstruct(
     return ReconstructedMotion(
         t_s=inputs.t_s, marker_names=names, markers_m=pos, phase=inputs.phase,
         in_stance=inputs.in_stance, max_contact_distance_m=worst, max_correction_m=moved,
+        outside_training_fraction=float(np.mean(marker_map.outside_training(inputs))),
     )

@@ -20,8 +20,10 @@ import pytest
 from rspopt.errors import InputError, SolverFailure
 from rspopt.reconstruct import (
     ContactConstraint,
+    MarkerMap,
     PaperPhaseMap,
     SlipInputs,
+    cross_validate,
     fit_marker_map,
     marker_errors,
     reconstruct,
@@ -192,7 +194,7 @@ def test_quadratic_form_is_the_least_squares_solution(training):
         z = (inputs.features(("position", "velocity"))[mask] - pm.center) / pm.scale
         iu, ju = np.triu_indices(z.shape[1])
         A = np.hstack([np.ones((z.shape[0], 1)), z, z[:, iu] * z[:, ju]])
-        y = (markers[mask] - inputs.cop_m[mask][:, None, :]).reshape(mask.sum(), -1)
+        y = (markers[mask] - inputs.com_m[mask][:, None, :]).reshape(mask.sum(), -1)
         n, q = A.shape
         # min |A c - y|^2 / n + ridge |c[1:]|^2 as one stacked least-squares problem
         A_aug = np.vstack([A / np.sqrt(n), np.sqrt(ridge) * np.eye(q)[1:]])
@@ -281,9 +283,42 @@ def test_reconstruct_other_blades(blade, fits, sprinter, xtreme_on_sprinter):
         assert np.all(after <= before + 1e-12)
     assert held.max_contact_distance_m <= tol + 1e-12
     assert held.max_correction_m > 0
+    assert 0.0 <= held.outside_training_fraction < 0.5
     # Everything else is untouched by the constraint.
     others = [i for i, n in enumerate(NAMES) if n not in ("P_BLADE_TIP", "I_TOE")]
     np.testing.assert_array_equal(held.markers_m[:, others], free.markers_m[:, others])
+
+
+def test_cross_validation_and_range(training, fits):
+    """Leave-one-contact-out: each of the 11 contacts predicted by a map fitted on the others.
+
+    Measured: quadratic 12.1 mm in stance, 24.7 mm over all frames (the SLIP's flights differ
+    a lot in length: the left-out longest one lies outside the training range, where the
+    features are held at their bounds); the paper's form 67.9 mm in stance.
+    """
+    inputs, markers = training
+    quad = cross_validate(markers, inputs, marker_names=NAMES, form="quadratic")
+    paper = cross_validate(markers, inputs, marker_names=NAMES, form="paper")
+    assert quad.success and paper.success and quad.n_folds == 11
+    assert quad.stance_errors.mean_mm < 20.0
+    assert quad.errors.mean_mm < 40.0
+    assert quad.stance_errors.mean_mm < paper.stance_errors.mean_mm
+    # The training motion is inside its own range; the fitted in-sample errors are lower than
+    # the cross-validated ones.
+    assert not fits["quadratic"].map.outside_training(inputs).any()
+    assert fits["quadratic"].stance_errors.mean_mm < quad.stance_errors.mean_mm
+
+
+def test_map_round_trips(tmp_path, training, fits):
+    inputs, _ = training
+    for form, fit in fits.items():
+        path = fit.map.save(tmp_path / f"{form}.npz")
+        back = MarkerMap.load(path)
+        assert back.form == form and back.marker_names == NAMES and back.phase_names() == fit.map.phase_names()
+        np.testing.assert_allclose(back.predict(inputs), fit.map.predict(inputs), rtol=0, atol=1e-12)
+    (tmp_path / "junk.npz").write_text("not a map")
+    with pytest.raises(InputError, match="junk.npz"):
+        MarkerMap.load(tmp_path / "junk.npz")
 
 
 def test_contact_constraint_from_data_and_noop(training, fits):
