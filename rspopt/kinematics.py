@@ -1,0 +1,566 @@
+"""Inverse kinematics, smoothing differentiation and whole-body kinematic quantities.
+
+* :func:`solve_ik`: joint angles from marker trajectories, one weighted least-squares problem per
+  frame solved by Levenberg-Marquardt on the marker residual with Pinocchio's joint Jacobians,
+  warm-started from the previous frame. The marker residual (RMS, mm) is reported per frame.
+* :func:`differentiate_motion`: q(t) -> smoothed q, v, a (zero-lag Butterworth, then central
+  differences) in Pinocchio's conventions (free-flyer velocity in the pelvis frame).
+* :func:`body_trajectory`: q, v, a -> markers, COM position / velocity / acceleration and
+  centroidal momentum and its rate: what a digital-twin generator needs from a motion.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+import pinocchio as pin
+from scipy.signal import butter, filtfilt
+
+from .errors import InputError, SolverFailure
+from .human import HumanModel
+
+__all__ = [
+    "BodyTrajectory",
+    "IKResult",
+    "IKSettings",
+    "Motion",
+    "MarkerKinematics",
+    "body_trajectory",
+    "differentiate_motion",
+    "solve_ik",
+    "synthetic_motion",
+]
+
+_PELVIS_MARKERS = ("RASI", "LASI", "RPSI", "LPSI", "SACR")
+
+
+@dataclass(frozen=True)
+class IKSettings:
+    """Options of :func:`solve_ik`.
+
+    Attributes
+    ----------
+    max_iterations:
+        Levenberg-Marquardt iterations per frame (the first frame gets 10x as many).
+    step_tolerance:
+        Converged when the step's norm falls below this (rad or m).
+    damping:
+        Initial Levenberg-Marquardt damping, m^2 (tiny: it only steadies poorly observed axes,
+        such as the spin of a toe about its one marker, at their warm-start value).
+    max_rms_mm:
+        A converged frame with a larger residual is still flagged as not converged.
+    """
+
+    max_iterations: int = 30
+    step_tolerance: float = 1e-7
+    damping: float = 1e-8
+    max_rms_mm: float = 50.0
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Joint angles fitted to markers, with the per-frame fit quality.
+
+    Attributes
+    ----------
+    q:
+        ``(n_frames, nq)`` configurations (Pinocchio order; free-flyer quaternion x, y, z, w).
+    rms_mm:
+        ``(n_frames,)`` RMS marker residual over the markers seen in each frame, mm.
+    max_mm:
+        ``(n_frames,)`` largest marker residual in each frame, mm.
+    marker_rms_mm:
+        ``(n_markers,)`` RMS residual of each marker over the trial, mm.
+    iterations:
+        ``(n_frames,)`` Levenberg-Marquardt iterations used.
+    converged:
+        ``(n_frames,)`` whether the step tolerance was reached with rms <= ``max_rms_mm``.
+    marker_names:
+        Marker order of ``marker_rms_mm``.
+    elapsed_s:
+        Wall time of the solve, s.
+    """
+
+    q: np.ndarray
+    rms_mm: np.ndarray
+    max_mm: np.ndarray
+    marker_rms_mm: np.ndarray
+    iterations: np.ndarray
+    converged: np.ndarray
+    marker_names: tuple[str, ...]
+    elapsed_s: float
+
+    @property
+    def success(self) -> bool:
+        """Whether every frame converged."""
+        return bool(np.all(self.converged))
+
+    def require_success(self) -> "IKResult":
+        """Self, or :class:`SolverFailure` naming the frames that did not converge."""
+        if not self.success:
+            bad = np.flatnonzero(~self.converged)
+            raise SolverFailure(
+                "not_converged",
+                f"inverse kinematics did not converge in {len(bad)} of {len(self.converged)} frames "
+                f"(first: frame {bad[0]}, rms {self.rms_mm[bad[0]]:.2f} mm)",
+            )
+        return self
+
+
+class MarkerKinematics:
+    """Marker positions and their Jacobians for one model, vectorised over the markers.
+
+    Built once per model; holds a Pinocchio ``Data`` (scratch), so use one instance per thread.
+
+    Parameters
+    ----------
+    human:
+        The model.
+    """
+
+    def __init__(self, human: HumanModel) -> None:
+        model = human.model
+        self.human = human
+        self.model = model
+        self.data = model.createData()
+        frames = [model.frames[int(f)] for f in human.marker_frame_ids()]
+        self.parent = np.array([f.parentJoint for f in frames], dtype=int)
+        self.joints = np.unique(self.parent)
+        self.slot = np.searchsorted(self.joints, self.parent)
+        self.local = np.array([f.placement.translation for f in frames])
+        # Columns of v that move each marker: the joints on the path from the root to its body.
+        support = np.zeros((model.njoints, model.nv), dtype=bool)
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            support[j] = support[model.parents[j]]
+            support[j, joint.idx_v : joint.idx_v + joint.nv] = True
+        self.mask = support[self.parent].astype(float)
+
+    def positions(self, q: np.ndarray) -> np.ndarray:
+        """(n_markers, 3) lab positions at ``q`` (runs forward kinematics), m."""
+        pin.forwardKinematics(self.model, self.data, q)
+        return self._positions()
+
+    def _positions(self) -> np.ndarray:
+        rot = np.array([self.data.oMi[int(j)].rotation for j in self.joints])
+        trans = np.array([self.data.oMi[int(j)].translation for j in self.joints])
+        return np.einsum("mij,mj->mi", rot[self.slot], self.local) + trans[self.slot]
+
+    def positions_and_jacobians(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (n_markers, 3) and translational Jacobians (n_markers, 3, nv) at ``q``.
+
+        ``J[k] @ v`` is marker k's velocity in the lab frame for the generalized velocity v.
+        """
+        jac = pin.computeJointJacobians(self.model, self.data, q)  # also runs forward kinematics
+        p = self._positions()
+        # Velocity of a point p fixed on a body: v_lin(origin) + omega x p, with the world-frame
+        # spatial Jacobian; keep only the joints that carry the marker.
+        lin, ang = jac[:3], jac[3:]
+        cross = np.cross(p[:, :, None], ang[None, :, :], axis=1)
+        return p, (lin[None] - cross) * self.mask[:, None, :]
+
+
+def _marker_array(human: HumanModel, markers_m: np.ndarray, labels: Sequence[str] | None, source: str | None) -> np.ndarray:
+    markers_m = np.asarray(markers_m, dtype=float)
+    if markers_m.ndim != 3 or markers_m.shape[2] != 3:
+        raise InputError("marker array must have shape (n_frames, n_markers, 3)", file=source, field="markers", value=markers_m.shape)
+    if labels is None:
+        if markers_m.shape[1] != len(human.markers):
+            raise InputError(
+                f"without labels the array must have the model's {len(human.markers)} markers in order",
+                file=source, field="markers", value=markers_m.shape)
+        return markers_m
+    if len(labels) != markers_m.shape[1]:
+        raise InputError(f"{len(labels)} labels for {markers_m.shape[1]} marker columns", file=source, field="labels")
+    return markers_m[:, human.markers.order_of(labels, source=source), :]
+
+
+def _kabsch(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation and translation taking points ``src`` onto ``dst`` (least squares)."""
+    cs, cd = src.mean(0), dst.mean(0)
+    u, _, vt = np.linalg.svd((src - cs).T @ (dst - cd))
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    rot = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return rot, cd - rot @ cs
+
+
+def _initial_guess(human: HumanModel, kin: MarkerKinematics, frame: np.ndarray) -> np.ndarray:
+    """Neutral pose moved rigidly onto the pelvis markers of the first frame."""
+    q = human.neutral_configuration()
+    model_p = kin.positions(q)
+    idx = [human.markers.index(n) for n in _PELVIS_MARKERS]
+    seen = [i for i in idx if np.all(np.isfinite(frame[i]))]
+    if len(seen) >= 3:
+        rot, trans = _kabsch(model_p[seen], frame[seen])
+    else:
+        ok = np.all(np.isfinite(frame), axis=1)
+        rot, trans = np.eye(3), frame[ok].mean(0) - model_p[ok].mean(0)
+    q[:3] = rot @ q[:3] + trans
+    q[3:7] = pin.Quaternion(rot).normalized().coeffs()
+    return q
+
+
+def solve_ik(
+    human: HumanModel,
+    markers_m: np.ndarray,
+    *,
+    labels: Sequence[str] | None = None,
+    weights: np.ndarray | None = None,
+    q0: np.ndarray | None = None,
+    settings: IKSettings | None = None,
+    source: str | None = None,
+) -> IKResult:
+    """Joint angles that best fit the markers, frame by frame.
+
+    Minimises ``sum_k w_k |p_k(q) - m_k|^2`` over q for each frame by Levenberg-Marquardt steps
+    ``q <- q (+) dq`` on the configuration manifold (``pin.integrate``), with the markers'
+    analytic Jacobians, starting from the previous frame's solution. Markers that are NaN in a
+    frame (occluded) are left out of that frame.
+
+    Parameters
+    ----------
+    human:
+        The model whose marker set the data follow.
+    markers_m:
+        ``(n_frames, n_markers, 3)`` marker positions in the lab frame, m.
+    labels:
+        Labels of the columns of ``markers_m`` (e.g. from a C3D). Every model marker must be
+        present; extra labels are ignored. Without labels the columns must be the model's
+        marker set in order.
+    weights:
+        ``(n_model_markers,)`` non-negative weights (default 1).
+    q0:
+        Starting configuration for the first frame (default: neutral pose fitted rigidly to the
+        pelvis markers).
+    settings:
+        Iteration options.
+    source:
+        File name for error messages.
+
+    Raises
+    ------
+    InputError
+        If model markers are missing from ``labels`` (all of them are named), or shapes are wrong.
+    """
+    settings = IKSettings() if settings is None else settings
+    start = time.perf_counter()
+    data = _marker_array(human, markers_m, labels, source)
+    n_frames, n_markers = data.shape[:2]
+    w = np.ones(n_markers) if weights is None else np.asarray(weights, dtype=float)
+    if w.shape != (n_markers,) or np.any(w < 0) or not np.all(np.isfinite(w)):
+        raise InputError(f"weights must be {n_markers} finite values >= 0", field="weights")
+    kin = MarkerKinematics(human)
+    model = human.model
+    q = _initial_guess(human, kin, data[0]) if q0 is None else np.asarray(q0, float).copy()
+    qs = np.empty((n_frames, model.nq))
+    rms = np.empty(n_frames)
+    worst = np.empty(n_frames)
+    iters = np.zeros(n_frames, dtype=int)
+    conv = np.zeros(n_frames, dtype=bool)
+    sq = np.zeros(n_markers)
+    count = np.zeros(n_markers)
+    eye = np.eye(model.nv)
+    for f in range(n_frames):
+        target = data[f]
+        seen = np.all(np.isfinite(target), axis=1)
+        wf = np.where(seen, w, 0.0)
+        tgt = np.where(seen[:, None], target, 0.0)
+        lam = settings.damping
+        limit = settings.max_iterations * (10 if f == 0 else 1)
+        p, jac = kin.positions_and_jacobians(q)
+        res = p - tgt
+        cost = float(np.sum(wf[:, None] * res**2))
+        done = False
+        for it in range(1, limit + 1):
+            iters[f] = it
+            jw = jac * np.sqrt(wf)[:, None, None]
+            jflat = jw.reshape(-1, model.nv)
+            rflat = (res * np.sqrt(wf)[:, None]).reshape(-1)
+            hess = jflat.T @ jflat
+            grad = jflat.T @ rflat
+            while True:
+                dq = -np.linalg.solve(hess + lam * eye, grad)
+                q_new = pin.integrate(model, q, dq)
+                p_new, jac_new = kin.positions_and_jacobians(q_new)
+                res_new = p_new - tgt
+                cost_new = float(np.sum(wf[:, None] * res_new**2))
+                if cost_new <= cost or lam > 1e6:
+                    break
+                lam *= 10.0  # the Gauss-Newton step overshot: lean towards gradient descent
+            q, p, jac, res = q_new, p_new, jac_new, res_new
+            step, cost = float(np.linalg.norm(dq)), cost_new
+            lam = max(lam / 10.0, settings.damping)
+            if step < settings.step_tolerance:
+                done = True
+                break
+        err = np.linalg.norm(res, axis=1)
+        e_seen = err[seen]
+        rms[f] = 1e3 * float(np.sqrt(np.mean(e_seen**2))) if e_seen.size else np.nan
+        worst[f] = 1e3 * float(e_seen.max()) if e_seen.size else np.nan
+        conv[f] = done and rms[f] <= settings.max_rms_mm
+        sq += np.where(seen, err**2, 0.0)
+        count += seen
+        qs[f] = q
+    with np.errstate(invalid="ignore", divide="ignore"):
+        marker_rms = 1e3 * np.sqrt(sq / count)
+    return IKResult(qs, rms, worst, marker_rms, iters, conv, human.markers.names, time.perf_counter() - start)
+
+
+# --------------------------------------------------------------------------------------------
+# Differentiation
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A whole-body motion sampled at a fixed rate, in Pinocchio's conventions.
+
+    Attributes
+    ----------
+    t_s:
+        ``(n,)`` sample times, s.
+    q:
+        ``(n, nq)`` configurations.
+    v:
+        ``(n, nv)`` generalized velocities (free-flyer part: pelvis-frame linear and angular
+        velocity), m/s and rad/s.
+    a:
+        ``(n, nv)`` their time derivatives, m/s^2 and rad/s^2.
+    """
+
+    t_s: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+def _lowpass(x: np.ndarray, dt_s: float, cutoff_hz: float | None, order: int) -> np.ndarray:
+    if cutoff_hz is None:
+        return x
+    nyquist = 0.5 / dt_s
+    if not 0 < cutoff_hz < nyquist:
+        raise InputError(f"must lie in (0, {nyquist:g}) Hz for this sampling rate", field="cutoff_hz", value=cutoff_hz)
+    b, a = butter(order // 2, cutoff_hz / nyquist)  # filtfilt doubles the order
+    # Odd (point-symmetric) extension continues a signal's value and slope across each end; pad
+    # over about three periods of the cut-off so the filter's start-up has died out in the data.
+    pad = min(len(x) - 1, max(3 * len(a), int(round(3 * 2 * nyquist / cutoff_hz))))
+    return filtfilt(b, a, x, axis=0, padtype="odd", padlen=pad)
+
+
+def _second_difference(x: np.ndarray, dt_s: float) -> np.ndarray:
+    """d2x/dt2 by the compact central stencil (error dt^2 x^(4) / 12), one-sided at the ends."""
+    out = np.empty_like(x)
+    out[1:-1] = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt_s**2
+    out[0] = (2 * x[0] - 5 * x[1] + 4 * x[2] - x[3]) / dt_s**2
+    out[-1] = (2 * x[-1] - 5 * x[-2] + 4 * x[-3] - x[-4]) / dt_s**2
+    return out
+
+
+def differentiate_motion(
+    human: HumanModel,
+    q: np.ndarray,
+    dt_s: float,
+    *,
+    cutoff_hz: float | None = 15.0,
+    order: int = 4,
+    t0_s: float = 0.0,
+) -> Motion:
+    """Smooth a configuration trajectory and differentiate it twice.
+
+    The pelvis orientation is expressed as a rotation vector about a reference orientation (the
+    middle frame's), the position and all joint angles are plain coordinates; every coordinate
+    is low-pass filtered with a zero-lag Butterworth filter (``order`` overall, as biomechanics
+    reports it, applied forwards and backwards) and differentiated by second-order central
+    differences. Velocities are then mapped to Pinocchio's free-flyer convention
+    (pelvis-frame linear and angular velocity).
+
+    Parameters
+    ----------
+    human:
+        The model.
+    q:
+        ``(n, nq)`` configurations at a fixed rate (n >= 5).
+    dt_s:
+        Sample interval, s.
+    cutoff_hz:
+        Filter cut-off, Hz; ``None`` differentiates without filtering.
+    order:
+        Overall (two-pass) filter order, even.
+    t0_s:
+        Time of the first sample, s.
+    """
+    q = np.asarray(q, dtype=float)
+    model = human.model
+    if q.ndim != 2 or q.shape[1] != model.nq or len(q) < 5:
+        raise InputError(f"must have shape (n >= 5, {model.nq})", field="q", value=q.shape)
+    if not dt_s > 0:
+        raise InputError("must be > 0 s", field="dt_s", value=dt_s)
+    n = len(q)
+    rots = np.array([pin.Quaternion(qq[3:7]).normalized().matrix() for qq in q])
+    ref = rots[n // 2]
+    chart = np.column_stack([q[:, :3], np.array([pin.log3(ref.T @ r) for r in rots]), q[:, 7:]])
+    x = _lowpass(chart, dt_s, cutoff_hz, order)
+    xd = np.gradient(x, dt_s, axis=0, edge_order=2)
+    xdd = _second_difference(x, dt_s)
+    q_out = np.empty_like(q)
+    v = np.empty((n, model.nv))
+    a = np.empty((n, model.nv))
+    omega = np.empty((n, 3))
+    for k in range(n):
+        rot = ref @ pin.exp3(x[k, 3:6])
+        q_out[k, :3] = x[k, :3]
+        q_out[k, 3:7] = pin.Quaternion(rot).normalized().coeffs()
+        q_out[k, 7:] = x[k, 6:]
+        # d/dt (ref exp(phi)) = R [Jexp3(phi) phi_dot]^: the body-frame angular velocity.
+        omega[k] = pin.Jexp3(x[k, 3:6]) @ xd[k, 3:6]
+        v[k, :3] = rot.T @ xd[k, :3]
+        v[k, 6:] = xd[k, 6:]
+        a[k, 6:] = xdd[k, 6:]
+    v[:, 3:6] = omega
+    # Body-frame components: d/dt(omega_b) is the angular acceleration; d/dt(R^T p_dot) =
+    # R^T p_ddot - omega x (R^T p_dot), which is the free-flyer's linear "acceleration" in
+    # Pinocchio (the derivative of the spatial velocity's components).
+    a[:, 3:6] = np.gradient(omega, dt_s, axis=0, edge_order=2)
+    for k in range(n):
+        rot = pin.Quaternion(q_out[k, 3:7]).matrix()
+        a[k, :3] = rot.T @ xdd[k, :3] - np.cross(omega[k], v[k, :3])
+    return Motion(t0_s + dt_s * np.arange(n), q_out, v, a)
+
+
+# --------------------------------------------------------------------------------------------
+# Whole-body quantities of a motion
+
+
+@dataclass(frozen=True)
+class BodyTrajectory:
+    """Kinematic and momentum quantities of a whole-body motion (lab frame, SI units).
+
+    Attributes
+    ----------
+    marker_positions_m:
+        ``(n, n_markers, 3)`` in marker-set order.
+    marker_names:
+        The marker labels.
+    com_m, com_velocity_m_per_s, com_acceleration_m_per_s2:
+        ``(n, 3)`` centre of mass and its derivatives.
+    centroidal_momentum:
+        ``(n, 6)`` linear momentum (kg m/s) and angular momentum about the COM (kg m^2/s),
+        lab axes.
+    centroidal_momentum_rate:
+        ``(n, 6)`` their time derivatives (N, N m): the total external wrench about the COM,
+        gravity included.
+    mass_kg:
+        Total mass.
+    """
+
+    marker_positions_m: np.ndarray
+    marker_names: tuple[str, ...]
+    com_m: np.ndarray
+    com_velocity_m_per_s: np.ndarray
+    com_acceleration_m_per_s2: np.ndarray
+    centroidal_momentum: np.ndarray
+    centroidal_momentum_rate: np.ndarray
+    mass_kg: float
+
+
+def body_trajectory(human: HumanModel, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> BodyTrajectory:
+    """Markers, COM kinematics and centroidal momentum along a motion ``(q, v, a)``.
+
+    Parameters
+    ----------
+    human:
+        The model.
+    q, v, a:
+        ``(n, nq)``, ``(n, nv)``, ``(n, nv)`` (e.g. a :class:`Motion`'s fields).
+    """
+    model = human.model
+    q, v, a = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, v, a))
+    if q.shape[1] != model.nq or v.shape[1] != model.nv or a.shape[1] != model.nv or not len(q) == len(v) == len(a):
+        raise InputError(f"q, v, a must be (n, {model.nq}), (n, {model.nv}), (n, {model.nv})", field="motion")
+    data = model.createData()
+    kin = MarkerKinematics(human)
+    n = len(q)
+    markers = np.empty((n, len(human.markers), 3))
+    com, vcom, acom = (np.empty((n, 3)) for _ in range(3))
+    h, dh = np.empty((n, 6)), np.empty((n, 6))
+    for k in range(n):
+        pin.centerOfMass(model, data, q[k], v[k], a[k])
+        com[k], vcom[k], acom[k] = data.com[0], data.vcom[0], data.acom[0]
+        pin.computeCentroidalMomentumTimeVariation(model, data, q[k], v[k], a[k])
+        h[k] = data.hg.vector
+        dh[k] = data.dhg.vector
+        markers[k] = kin.positions(q[k])
+    return BodyTrajectory(markers, human.markers.names, com, vcom, acom, h, dh, human.total_mass_kg)
+
+
+def synthetic_motion(
+    human: HumanModel,
+    t_s: np.ndarray,
+    *,
+    speed_m_per_s: float = 0.0,
+    stride_hz: float = 2.0,
+    amplitude_rad: float = 0.25,
+    seed: int = 0,
+) -> Motion:
+    """A smooth whole-body motion with exact v and a, for tests, benchmarks and examples.
+
+    The pelvis moves forward at ``speed_m_per_s`` and bobs at twice the stride frequency; every
+    joint angle is a sum of two sinusoids (stride frequency and its second harmonic) with
+    random phases and amplitudes up to ``amplitude_rad`` (seeded, reproducible). It is not a
+    sprint: it is a motion whose derivatives are known exactly.
+    """
+    t = np.asarray(t_s, dtype=float)
+    rng = np.random.default_rng(seed)
+    model = human.model
+    w = 2 * np.pi * stride_hz
+    n_ang = model.nq - 7
+    amp = amplitude_rad * rng.uniform(0.2, 1.0, size=(2, n_ang))
+    phase = rng.uniform(0, 2 * np.pi, size=(2, n_ang))
+    base_amp = np.array([0.02, 0.02, 0.01])
+    rot_amp = np.array([0.05, 0.08, 0.10])
+    z0 = human.bones[0].origin_m[2]
+
+    def angles(tt: np.ndarray, d: int) -> np.ndarray:
+        out = 0.0
+        for h in (0, 1):
+            k = (h + 1) * w
+            out = out + amp[h] * k**d * np.sin(k * tt[:, None] + phase[h] + d * np.pi / 2)
+        return out
+
+    def base(tt: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+        arg = np.column_stack([w * tt, w * tt + 1.0, 2 * w * tt])
+        s = w ** d * np.array([1, 1, 2 ** d]) * np.sin(arg + d * np.pi / 2)
+        pos = base_amp * s
+        pos[:, 0] += speed_m_per_s * (tt if d == 0 else (1.0 if d == 1 else 0.0))
+        if d == 0:
+            pos[:, 2] += z0
+        phi = rot_amp * w ** d * np.sin(np.column_stack([w * tt + 0.3, w * tt + 2.0, w * tt]) + d * np.pi / 2)
+        return pos, phi
+
+    def omega(tt: np.ndarray) -> np.ndarray:
+        _, phi = base(tt, 0)
+        _, phid = base(tt, 1)
+        return np.array([pin.Jexp3(p) @ pd for p, pd in zip(phi, phid)])
+
+    n = len(t)
+    q = np.empty((n, model.nq))
+    v = np.empty((n, model.nv))
+    a = np.empty((n, model.nv))
+    pos, phi = base(t, 0)
+    posd, _ = base(t, 1)
+    posdd, _ = base(t, 2)
+    om = omega(t)
+    eps = 1e-5  # the derivative of Jexp3 by a central difference: O(eps^2) ~ 1e-10 relative
+    omd = (omega(t + eps) - omega(t - eps)) / (2 * eps)
+    for k in range(n):
+        rot = pin.exp3(phi[k])
+        q[k, :3] = pos[k]
+        q[k, 3:7] = pin.Quaternion(rot).coeffs()
+        v[k, :3] = rot.T @ posd[k]
+        v[k, 3:6] = om[k]
+        a[k, :3] = rot.T @ posdd[k] - np.cross(om[k], v[k, :3])
+        a[k, 3:6] = omd[k]
+    q[:, 7:], v[:, 6:], a[:, 6:] = angles(t, 0), angles(t, 1), angles(t, 2)
+    return Motion(t, q, v, a)

@@ -1,0 +1,126 @@
+"""Inverse kinematics, differentiation and whole-body kinematic quantities."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rspopt.errors import InputError, SolverFailure
+from rspopt.human import build_human, marker_positions
+from rspopt.kinematics import (
+    IKSettings,
+    MarkerKinematics,
+    body_trajectory,
+    differentiate_motion,
+    solve_ik,
+    synthetic_motion,
+)
+from rspopt.params import paper_subject
+
+DT = 0.005  # 200 Hz, as the study's motion capture
+
+
+@pytest.fixture(scope="module")
+def amputee():
+    return build_human(paper_subject())
+
+
+@pytest.fixture(scope="module")
+def motion(amputee):
+    return synthetic_motion(amputee, np.arange(40) * DT, speed_m_per_s=7.11, amplitude_rad=0.15, seed=3)
+
+
+@pytest.fixture(scope="module")
+def trajectory(amputee, motion):
+    return body_trajectory(amputee, motion.q, motion.v, motion.a)
+
+
+def test_marker_jacobian_matches_finite_differences(amputee, motion):
+    kin = MarkerKinematics(amputee)
+    q = motion.q[7]
+    p, jac = kin.positions_and_jacobians(q)
+    rng = np.random.default_rng(0)
+    dq = rng.normal(size=amputee.model.nv)
+    eps = 1e-6
+    fd = (kin.positions(pin.integrate(amputee.model, q, eps * dq)) - kin.positions(pin.integrate(amputee.model, q, -eps * dq))) / (2 * eps)
+    np.testing.assert_allclose(jac @ dq, fd, atol=1e-7)
+    np.testing.assert_allclose(p, marker_positions(amputee, q), atol=1e-13)
+
+
+def test_ik_recovers_the_joint_angles_of_a_known_motion(amputee, motion, trajectory):
+    result = solve_ik(amputee, trajectory.marker_positions_m).require_success()
+    assert result.rms_mm.max() < 1e-6
+    err = np.array([pin.difference(amputee.model, a, b) for a, b in zip(result.q, motion.q)])
+    assert np.abs(err).max() < 1e-7
+    assert result.iterations[1:].max() <= 10  # warm start: a few steps per frame
+
+
+def test_ik_with_noisy_markers_reports_the_noise_and_stays_close(amputee, motion, trajectory):
+    rng = np.random.default_rng(1)
+    noisy = trajectory.marker_positions_m[:10] + rng.normal(scale=0.002, size=trajectory.marker_positions_m[:10].shape)
+    result = solve_ik(amputee, noisy)
+    assert result.success
+    # A least-squares fit of 70 coordinates to 231 noisy values leaves sqrt(161/231) of the
+    # 2 mm * sqrt(3) per-marker noise.
+    expected = 2.0 * np.sqrt(3) * np.sqrt((231 - 70) / 231)
+    assert 0.7 * expected < np.median(result.rms_mm) < 1.2 * expected
+    err = np.array([pin.difference(amputee.model, a, b) for a, b in zip(result.q, motion.q[:10])])
+    assert np.abs(err[:, :3]).max() < 0.01  # pelvis position within 1 cm
+
+
+def test_ik_reads_labelled_columns_in_any_order_and_skips_occluded_markers(amputee, motion, trajectory):
+    names = list(amputee.markers.names)
+    order = np.random.default_rng(2).permutation(len(names))
+    data = trajectory.marker_positions_m[:5, order].copy()
+    labels = [names[i] for i in order] + ["FP1"]
+    data = np.concatenate([data, np.zeros((5, 1, 3))], axis=1)
+    data[2, 0] = np.nan  # one marker occluded in one frame
+    result = solve_ik(amputee, data, labels=labels)
+    assert result.success and result.rms_mm.max() < 1e-6
+    err = np.array([pin.difference(amputee.model, a, b) for a, b in zip(result.q, motion.q[:5])])
+    assert np.abs(err).max() < 1e-7
+
+
+def test_missing_markers_are_named(amputee, trajectory):
+    names = list(amputee.markers.names)
+    keep = [i for i, n in enumerate(names) if n not in ("RTRAG", "RBL10")]
+    with pytest.raises(InputError, match="RTRAG, RBL10"):
+        solve_ik(amputee, trajectory.marker_positions_m[:2, keep], labels=[names[i] for i in keep], source="sprint.c3d")
+    with pytest.raises(InputError, match="shape"):
+        solve_ik(amputee, np.zeros((3, 77)))
+
+
+def test_unconverged_ik_is_reported_as_failed(amputee, trajectory):
+    result = solve_ik(amputee, trajectory.marker_positions_m[:2] * 1.5, settings=IKSettings(max_iterations=1))
+    assert not result.success
+    with pytest.raises(SolverFailure):
+        result.require_success()
+
+
+def test_differentiation_recovers_velocities_and_accelerations(amputee, motion):
+    m = differentiate_motion(amputee, motion.q, DT, cutoff_hz=None)
+    inner = slice(2, -2)
+    scale_v = np.abs(motion.v).max()
+    scale_a = np.abs(motion.a).max()
+    # Central differences at 200 Hz of a 2 + 4 Hz motion: errors ~(w dt)^2 / 6 of the amplitude.
+    assert np.abs(m.v - motion.v)[inner].max() < 2e-3 * scale_v
+    assert np.abs(m.a - motion.a)[inner].max() < 5e-3 * scale_a
+    err = np.array([pin.difference(amputee.model, a, b) for a, b in zip(m.q, motion.q)])
+    assert np.abs(err).max() < 1e-12
+    with pytest.raises(InputError, match="cutoff_hz"):
+        differentiate_motion(amputee, motion.q, DT, cutoff_hz=150.0)
+
+
+def test_body_trajectory_is_consistent_with_its_own_derivatives(amputee, motion, trajectory):
+    # COM velocity and acceleration against central differences of the COM position, linear
+    # momentum = m v_com, and the markers are the forward kinematics.
+    com = trajectory.com_m
+    fd_v = (com[2:] - com[:-2]) / (2 * DT)
+    np.testing.assert_allclose(trajectory.com_velocity_m_per_s[1:-1], fd_v, atol=2e-3 * np.abs(fd_v).max())
+    fd_a = (com[2:] - 2 * com[1:-1] + com[:-2]) / DT**2
+    np.testing.assert_allclose(trajectory.com_acceleration_m_per_s2[1:-1], fd_a, atol=5e-3 * np.abs(fd_a).max())
+    np.testing.assert_allclose(trajectory.centroidal_momentum[:, :3], trajectory.mass_kg * trajectory.com_velocity_m_per_s, atol=1e-9)
+    np.testing.assert_allclose(trajectory.centroidal_momentum_rate[:, :3], trajectory.mass_kg * trajectory.com_acceleration_m_per_s2, atol=1e-8)
+    np.testing.assert_allclose(trajectory.marker_positions_m[5], marker_positions(amputee, motion.q[5]), atol=1e-12)
+    assert abs(trajectory.mass_kg - 66.5) < 1e-9
