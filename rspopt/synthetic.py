@@ -4,8 +4,12 @@ It exercises the identification (:mod:`rspopt.identify`) against a known truth, 
 trial would feed it:
 
 1. The true :class:`~rspopt.params.Biped` (Table 1 Sprinter 1E90 by default) is run with the
-   forward simulator (:func:`rspopt.simulate.simulate_sprint`) to get realistic touchdown states
-   and foot positions, legs alternating.
+   forward simulator (:func:`rspopt.simulate.simulate_sprint`) in several short *trials*, as a
+   lab records several runs across its force plates: each trial starts at a prosthetic
+   touchdown with a speed and vertical velocity drawn around the measured 7.11 m/s, and its
+   next two simulated steps (one per leg) give realistic touchdown states and foot positions.
+   (One long simulated sprint would not do: the paper's model accelerates, to ~14 m/s within 24
+   steps, with peak forces up to 9 body weights.)
 2. Each selected stance is integrated again from its touchdown state with a *truth* leg that is
    deliberately not the linear SLIP: a progressive spring
    ``F = K (L - L0) + K3 (L - L0)^3 + D dL/dt`` (scipy ``solve_ivp``, DOP853, rtol 1e-11,
@@ -67,12 +71,16 @@ class SyntheticConfig:
         Table 1 recording giving the true legs (``"sprinter_1e90"`` or ``"xtreme"``).
     mass_kg:
         Body mass, kg; ``None`` takes the paper's subject (66.5 kg).
-    speed_m_per_s:
-        Horizontal speed at the first touchdown of the simulated sprint, m/s (paper: 7.11).
+    speed_m_per_s, speed_sd_m_per_s:
+        Mean and SD over the trials of the horizontal COM speed at the first touchdown, m/s
+        (paper: 7.11 m/s measured).
+    touchdown_vy_m_per_s, touchdown_vy_sd_m_per_s:
+        Mean and SD over the trials of the vertical COM velocity at the first touchdown, m/s
+        (about -0.8 m/s after the simulated gait's flights).
     n_stances_per_leg:
-        Stances generated per leg.
+        Number of trials; each gives one stance of each leg.
     skip_steps:
-        Steps of the simulated sprint skipped before recording (start transient).
+        Steps of each simulated trial before the two recorded ones (0: record the first two).
     k3_over_k_per_m2:
         Model mismatch: cubic stiffness of the truth spring as a multiple of K, 1/m^2, so
         ``K3 = k3_over_k_per_m2 * K`` (N/m^3); 0 makes the truth the linear SLIP. The default
@@ -104,8 +112,11 @@ class SyntheticConfig:
     recording: str = "sprinter_1e90"
     mass_kg: float | None = None
     speed_m_per_s: float = 7.11
+    speed_sd_m_per_s: float = 0.1
+    touchdown_vy_m_per_s: float = -0.8
+    touchdown_vy_sd_m_per_s: float = 0.15
     n_stances_per_leg: int = 10
-    skip_steps: int = 2
+    skip_steps: int = 0
     k3_over_k_per_m2: float = 2.0
     com_offset_m: tuple[float, float] = (0.01, -0.01)
     com_noise_m: float = 1e-3
@@ -131,8 +142,10 @@ class SyntheticConfig:
 
         for name in ("speed_m_per_s", "com_rate_hz", "force_rate_hz", "contact_threshold_n", "window_pad_s"):
             number(name, positive=True)
-        for name in ("k3_over_k_per_m2", "com_noise_m", "force_noise_n", "cop_noise_m"):
+        for name in ("k3_over_k_per_m2", "com_noise_m", "force_noise_n", "cop_noise_m",
+                     "speed_sd_m_per_s", "touchdown_vy_sd_m_per_s"):
             number(name, nonneg=True)
+        number("touchdown_vy_m_per_s")
         if self.mass_kg is not None:
             number("mass_kg", positive=True)
         if self.smoothing_lam is not None:
@@ -188,7 +201,13 @@ class SyntheticStanceTruth:
     touchdown_state, liftoff_state:
         True COM state (x, y, vx, vy) at touchdown and liftoff, m and m/s.
     t_touchdown_s, t_liftoff_s:
-        True event times on the lab clock, s.
+        True event times on the trial's clock (0 at its first touchdown), s.
+    trial:
+        Index of the simulated trial.
+    trial_initial:
+        The trial's initial state (at the first touchdown of the prosthetic leg).
+    step:
+        Index of the stance within the trial's simulated steps.
     stance:
         Noise-free, bias-free :class:`Stance` at the sample times of the measured stance: true
         L, dL/dt, leg force (including the cubic term), COM, COP and GRF.
@@ -201,6 +220,9 @@ class SyntheticStanceTruth:
     liftoff_state: np.ndarray
     t_touchdown_s: float
     t_liftoff_s: float
+    trial: int
+    trial_initial: InitialState
+    step: int
     stance: Stance
 
 
@@ -381,12 +403,13 @@ def synthetic_dataset(config: SyntheticConfig | None = None, *, biped: Biped | N
     Returns
     -------
     SyntheticDataset
-        ``2 * n_stances_per_leg`` stances, legs alternating, with their truth.
+        ``2 * n_stances_per_leg`` stances, legs alternating (one trial after another), with
+        their truth.
 
     Raises
     ------
     InputError
-        If the simulated sprint ends before enough stances, or a truth stance cannot end.
+        If a simulated trial falls before its recorded steps, or a truth stance cannot end.
 
     Examples
     --------
@@ -398,78 +421,92 @@ def synthetic_dataset(config: SyntheticConfig | None = None, *, biped: Biped | N
     biped = biped or truth_biped(cfg)
     g = GRAVITY_M_PER_S2
     m = biped.mass_kg
-    need = cfg.skip_steps + 2 * cfg.n_stances_per_leg
-    # The sprint is simulated only as far as needed: a finish line beyond the recorded steps.
-    settings = SimulationSettings(finish_distance_m=1e4, max_steps=need, max_time_s=600.0)
-    run = simulate_sprint(biped, InitialState.at_touchdown(biped, cfg.speed_m_per_s), settings)
-    steps = run.steps
-    if len(steps) < need or run.fell:
-        raise InputError(
-            f"the simulated sprint ({run.outcome}) gave {len(steps)} steps, {need} needed",
-            field="synthetic.n_stances_per_leg",
-            value=cfg.n_stances_per_leg,
-        )
+    # Separate streams: the trials' touchdown states do not change when the noise changes.
+    trial_seq, noise_seq = np.random.SeedSequence(cfg.seed).spawn(2)
+    trial_rng, rng = np.random.default_rng(trial_seq), np.random.default_rng(noise_seq)
+    recorded = (cfg.skip_steps, cfg.skip_steps + 1)
+    # Only as many steps as recorded: a finish line far beyond them.
+    settings = SimulationSettings(finish_distance_m=1e4, max_steps=cfg.skip_steps + 2)
+    stances, truths = [], []
+    for trial in range(cfg.n_stances_per_leg):
+        vx = cfg.speed_m_per_s + cfg.speed_sd_m_per_s * trial_rng.standard_normal()
+        vy = cfg.touchdown_vy_m_per_s + cfg.touchdown_vy_sd_m_per_s * trial_rng.standard_normal()
+        if vx <= 0:
+            raise InputError(f"trial {trial} drew a non-positive speed {vx:.3g} m/s", field="synthetic.speed_sd_m_per_s",
+                             value=cfg.speed_sd_m_per_s)
+        initial = InitialState(0.0, biped.prosthetic.H0, float(vx), float(vy), "prosthetic")
+        run = simulate_sprint(biped, initial, settings)
+        if len(run.steps) < len(recorded) + cfg.skip_steps or run.fell:
+            raise InputError(
+                f"simulated trial {trial} ({run.outcome}) gave {len(run.steps)} steps, {cfg.skip_steps + 2} needed",
+                field="synthetic",
+                value=f"speed {vx:.3f} m/s, vy {vy:.3f} m/s",
+            )
+        for i in recorded:
+            stance, truth = _record_stance(run.steps, i, trial, initial, biped, cfg, rng)
+            stances.append(stance)
+            truths.append(truth)
+    return SyntheticDataset(tuple(stances), tuple(truths), biped, cfg)
 
-    rng = np.random.default_rng(cfg.seed)
-    com_dt = 1.0 / cfg.com_rate_hz
+
+def _record_stance(steps, i: int, trial: int, initial: InitialState, biped: Biped, cfg: SyntheticConfig,
+                   rng: np.random.Generator) -> tuple[Stance, "SyntheticStanceTruth"]:
+    """Truth stance ``i`` of a simulated trial, measured and processed like a lab (module docstring)."""
+    g = GRAVITY_M_PER_S2
+    m = biped.mass_kg
+    leg_name = steps.leg[i]
+    leg = biped.leg(leg_name)
+    K3 = cfg.k3_over_k_per_m2 * leg.K
+    s_td = steps.touchdown_state[i]
+    cop_x = float(steps.cop_x_m[i])
+    t_td = float(steps.t_touchdown_s[i])
+    source = f"synthetic:{cfg.recording}:trial{trial}:step{i}"
+    dense, T, s_lo = _integrate_truth(s_td, cop_x, leg.L0, leg.K, K3, leg.D, m, g, source)
+
+    # One lab clock per trial: force samples at k f_dt, COM frames at every per_frame-th one.
     f_dt = 1.0 / cfg.force_rate_hz
     per_frame = int(round(cfg.force_rate_hz / cfg.com_rate_hz))
-    offset = np.array(cfg.com_offset_m)
-    stances, truths = [], []
-    for i in range(cfg.skip_steps, need):
-        leg_name = steps.leg[i]
-        leg = biped.leg(leg_name)
-        K3 = cfg.k3_over_k_per_m2 * leg.K
-        s_td = steps.touchdown_state[i]
-        cop_x = float(steps.cop_x_m[i])
-        t_td = float(steps.t_touchdown_s[i])
-        where = f"step {i} ({leg_name})"
-        dense, T, s_lo = _integrate_truth(s_td, cop_x, leg.L0, leg.K, K3, leg.D, m, g, where)
+    k0 = math.floor((t_td - cfg.window_pad_s) / f_dt / per_frame) * per_frame
+    k1 = math.ceil((t_td + T + cfg.window_pad_s) / f_dt / per_frame) * per_frame
+    t_force = np.arange(k0, k1 + 1) * f_dt
+    t_com = t_force[::per_frame]
+    xs = _com_at(t_force - t_td, s_td, T, s_lo, dense, g)
+    truth_com = _com_at(t_com - t_td, s_td, T, s_lo, dense, g)[:, :2]
 
-        # One lab clock: force samples at k f_dt, COM frames at every per_frame-th force sample.
-        k0 = math.floor((t_td - cfg.window_pad_s) / f_dt / per_frame) * per_frame
-        k1 = math.ceil((t_td + T + cfg.window_pad_s) / f_dt / per_frame) * per_frame
-        t_force = np.arange(k0, k1 + 1) * f_dt
-        t_com = t_force[::per_frame]
-        truth_force_state = _com_at(t_force - t_td, s_td, T, s_lo, dense, g)
-        truth_com = _com_at(t_com - t_td, s_td, T, s_lo, dense, g)[:, :2]
+    # True plate signals: GRF = -F u (u from foot to COM), zero in flight.
+    tau = t_force - t_td
+    in_contact = (tau >= 0) & (tau <= T)
+    L_t, Ld_t, F_t, _, _ = _truth_terms(xs.T, cop_x, leg.L0, leg.K, K3, leg.D, m, g)
+    F_t = np.where(in_contact, F_t, 0.0)
+    u = np.column_stack([xs[:, 0] - cop_x, xs[:, 1]]) / L_t[:, None]
+    grf_true = -F_t[:, None] * u
 
-        # True plate signals: GRF = -F u (u from foot to COM), zero in flight.
-        tau = t_force - t_td
-        in_contact = (tau >= 0) & (tau <= T)
-        xs = truth_force_state
-        L_t, Ld_t, F_t, _, _ = _truth_terms(xs.T, cop_x, leg.L0, leg.K, K3, leg.D, m, g)
-        F_t = np.where(in_contact, F_t, 0.0)
-        u = np.column_stack([xs[:, 0] - cop_x, xs[:, 1]]) / L_t[:, None]
-        grf_true = -F_t[:, None] * u
+    # Measurement: biased, noisy markers; noisy plate.
+    com_meas = truth_com + np.array(cfg.com_offset_m) + rng.normal(0.0, cfg.com_noise_m, truth_com.shape)
+    grf_meas = grf_true + rng.normal(0.0, cfg.force_noise_n, grf_true.shape)
+    cop_meas = cop_x + rng.normal(0.0, cfg.cop_noise_m, t_force.size)
 
-        # Measurement: biased, noisy markers; noisy plate.
-        com_meas = truth_com + offset + rng.normal(0.0, cfg.com_noise_m, truth_com.shape)
-        grf_meas = grf_true + rng.normal(0.0, cfg.force_noise_n, grf_true.shape)
-        cop_meas = cop_x + rng.normal(0.0, cfg.cop_noise_m, t_force.size)
+    # Processing: contact from the plate's vertical force (longest run above threshold).
+    idx = _longest_run(grf_meas[:, 1] > cfg.contact_threshold_n)
+    if idx.size < 3:
+        raise InputError("no contact detected above the threshold", field="synthetic.contact_threshold_n",
+                         value=cfg.contact_threshold_n)
+    w = grf_meas[idx, 1]
+    cop_est = float(np.sum(w * cop_meas[idx]) / np.sum(w))  # the SLIP's point foot
+    t_s = t_force[idx]
+    com_s, vel_s = smooth_com(t_com, com_meas, t_s, lam=cfg.smoothing_lam)
+    L, L_dot, _, _, _ = dynamics.stance_terms(com_s[:, 0], com_s[:, 1], vel_s[:, 0], vel_s[:, 1],
+                                              cop_est, 0.0, 0.0, 0.0, m, g)
+    cop_arr = np.column_stack([np.full(idx.size, cop_est), np.zeros(idx.size)])
+    stance = Stance(leg_name, t_s, L, L_dot, leg_axis_force(com_s, cop_arr, grf_meas[idx]), com_s, cop_arr,
+                    grf_meas[idx], source)
 
-        # Processing: contact from the plate's vertical force (longest run above threshold).
-        above = grf_meas[:, 1] > cfg.contact_threshold_n
-        idx = _longest_run(above)
-        if idx.size < 3:
-            raise InputError("no contact detected above the threshold", field="synthetic.contact_threshold_n",
-                             value=cfg.contact_threshold_n)
-        w = grf_meas[idx, 1]
-        cop_est = float(np.sum(w * cop_meas[idx]) / np.sum(w))  # point foot of the SLIP
-        t_s = t_force[idx]
-        com_s, vel_s = smooth_com(t_com, com_meas, t_s, lam=cfg.smoothing_lam)
-        L, L_dot, _, _, _ = dynamics.stance_terms(com_s[:, 0], com_s[:, 1], vel_s[:, 0], vel_s[:, 1],
-                                                  cop_est, 0.0, 0.0, 0.0, m, g)
-        cop_arr = np.column_stack([np.full(idx.size, cop_est), np.zeros(idx.size)])
-        F_meas = leg_axis_force(com_s, cop_arr, grf_meas[idx])
-        source = f"synthetic:{cfg.recording}:step{i}"
-        stances.append(Stance(leg_name, t_s, L, L_dot, F_meas, com_s, cop_arr, grf_meas[idx], source))
-
-        true_cop = np.column_stack([np.full(idx.size, cop_x), np.zeros(idx.size)])
-        truth_stance = Stance(leg_name, t_s, L_t[idx], Ld_t[idx], F_t[idx], xs[idx, :2], true_cop,
-                              grf_true[idx], source + ":truth")
-        truths.append(SyntheticStanceTruth(leg_name, K3, cop_x, s_td.copy(), s_lo, t_td, t_td + T, truth_stance))
-    return SyntheticDataset(tuple(stances), tuple(truths), biped, cfg)
+    true_cop = np.column_stack([np.full(idx.size, cop_x), np.zeros(idx.size)])
+    truth_stance = Stance(leg_name, t_s, L_t[idx], Ld_t[idx], F_t[idx], xs[idx, :2], true_cop, grf_true[idx],
+                          source + ":truth")
+    truth = SyntheticStanceTruth(leg_name, K3, cop_x, s_td.copy(), s_lo, t_td, t_td + T, trial, initial, i,
+                                 truth_stance)
+    return stance, truth
 
 
 def _longest_run(mask: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ import pytest
 
 from rspopt.errors import InputError
 from rspopt.params import GRAVITY_M_PER_S2, Biped
-from rspopt.simulate import InitialState, SimulationSettings, simulate_sprint
+from rspopt.simulate import SimulationSettings, simulate_sprint
 from rspopt.synthetic import (
     SyntheticConfig,
     leg_axis_force,
@@ -44,15 +44,23 @@ def test_truth_with_zero_k3_is_the_simulators_slip(exact):
     # Independent integrators (adaptive DOP853 here, fixed-step RK4 with bisected events in the
     # simulator) of the same stance must end in the same liftoff state at the same time.
     cfg = exact.config
-    b = exact.biped
-    need = cfg.skip_steps + 2 * cfg.n_stances_per_leg
-    run = simulate_sprint(b, InitialState.at_touchdown(b, cfg.speed_m_per_s),
-                          SimulationSettings(finish_distance_m=1e4, max_steps=need, max_time_s=600.0))
-    for k, tr in enumerate(exact.truth):
-        i = cfg.skip_steps + k
+    for tr in exact.truth:
+        run = simulate_sprint(exact.biped, tr.trial_initial,
+                              SimulationSettings(finish_distance_m=1e4, max_steps=cfg.skip_steps + 2))
+        i = tr.step
+        assert run.steps.leg[i] == tr.leg
         np.testing.assert_allclose(tr.touchdown_state, run.steps.touchdown_state[i], atol=1e-12)
         np.testing.assert_allclose(tr.liftoff_state, run.steps.liftoff_state[i], atol=1e-6)
         assert tr.t_liftoff_s == pytest.approx(run.steps.t_liftoff_s[i], abs=1e-7)
+
+
+def test_trials_vary_around_the_measured_speed(default):
+    init = {tr.trial: tr.trial_initial for tr in default.truth}
+    assert len(init) == default.config.n_stances_per_leg
+    speeds = [s.vx_m_per_s for s in init.values()]
+    assert len(set(speeds)) == len(speeds)
+    assert all(abs(v - 7.11) < 0.5 for v in speeds)
+    assert all(s.y_m == default.biped.prosthetic.H0 for s in init.values())
 
 
 def test_truth_conserves_energy_of_the_progressive_spring_without_damping():
@@ -176,7 +184,10 @@ def test_from_mapping():
 
 
 def test_a_falling_athlete_gives_too_few_stances():
-    cfg = SyntheticConfig(n_stances_per_leg=15)
+    cfg = SyntheticConfig(n_stances_per_leg=1)
     b = truth_biped(cfg)
-    with pytest.raises(InputError, match="steps"):
-        synthetic_dataset(cfg, biped=b.with_blade(D=2000.0))
+    # Strongly negative damping: the leg pulls instead of pushing at touchdown (a fall).
+    with pytest.raises(InputError, match="fell"):
+        synthetic_dataset(cfg, biped=b.with_blade(D=-3000.0))
+    with pytest.raises(InputError, match="non-positive speed"):
+        synthetic_dataset(SyntheticConfig(n_stances_per_leg=10, speed_m_per_s=0.01, speed_sd_m_per_s=1.0))
