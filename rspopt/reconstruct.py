@@ -12,13 +12,19 @@ the kinematic constraint that the contact markers stay at the centre of pressure
 Conventions (stated, because the paper leaves them open)
 --------------------------------------------------------
 * **Origin.** The paper's form predicts a marker *relative to the COP*: marker = COP + M. This
-  makes a map translation invariant along the track (the same map serves every step of a 100 m
-  sprint) and makes a marker at the contact point exactly representable (M = 0). The paper's form is a
-  square, so it only represents non-negative offsets; with ``origin_margin_m`` set (the default)
-  each marker and axis gets a stated constant origin ``o_ij = min_t (P_mar - P_COP) - margin``
-  below the training data, and the paper's form fits ``P_mar - P_COP - o_ij >= margin``. With
-  ``origin_margin_m=None`` the paper's form is fitted to ``P_mar - P_COP`` itself and
+  makes a map translation invariant along the track (the same map serves every step of a
+  100 m sprint) and makes a marker at the contact point exactly representable (M = 0). A
+  square only represents non-negative offsets; with ``origin_margin_m`` set (the default) each
+  marker and axis gets a stated constant origin ``o_ij = min_t (P_mar - P_COP) - margin`` below
+  the training data, and the square fits ``P_mar - P_COP - o_ij >= margin``. With
+  ``origin_margin_m=None`` the square is fitted to ``P_mar - P_COP`` itself and
   :attr:`PaperPhaseMap.negative_fraction` reports where the data cannot be represented.
+* **Solving Eq. 3.** E_m is written exactly through the moments of the data (2 k d variables
+  per phase, one NLP for all markers and axes, block-diagonal Hessian, whatever the number of
+  frames). The fit is non-convex; writing the square as ``alpha^2 (d - v)^2`` with vertex
+  ``v``, the best ``alpha^2`` for each ``v`` is closed form, so a scan over ``v`` finds the
+  global basin of every marker and axis and Ipopt polishes it (known alpha, beta come back to
+  1e-6, also with the vertex inside the data).
 * **Phases.** Phases are data: each frame carries a label and every label gets its own map.
   Stance of leg ``L`` is ``"stance:L"``. In flight the COP is undefined; the map uses the COP of
   the *last* stance (``flight_cop="last"``, label ``"flight:L"`` after the stance of ``L``) or of
@@ -55,12 +61,15 @@ import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, Mapping, Sequence
+from typing import TYPE_CHECKING, Literal, Mapping, Sequence
 
 import casadi as ca
 import numpy as np
 
 from .errors import InputError, SolverFailure
+
+if TYPE_CHECKING:
+    from .simulate import Trajectory
 
 __all__ = [
     "FORMS",
@@ -140,7 +149,10 @@ class SlipInputs:
     def __post_init__(self) -> None:
         t = np.asarray(self.t_s, dtype=float)
         if t.ndim != 1 or t.size == 0:
-            raise InputError("must be a non-empty 1-D array of times", file=self.source or None, field="t_s", value=t.shape)
+            raise InputError(
+                "must be a non-empty 1-D array of times",
+                file=self.source or None, field="t_s", value=t.shape,
+            )
         n = t.size
         if not np.all(np.isfinite(t)):
             raise InputError("contains NaN or infinite times", file=self.source or None, field="t_s")
@@ -148,7 +160,10 @@ class SlipInputs:
             raise InputError("times must not decrease", file=self.source or None, field="t_s")
         com = np.asarray(self.com_m, dtype=float)
         if com.ndim != 2 or com.shape[0] != n or com.shape[1] not in (2, 3):
-            raise InputError(f"must have shape ({n}, 2) or ({n}, 3)", file=self.source or None, field="com_m", value=com.shape)
+            raise InputError(
+                f"must have shape ({n}, 2) or ({n}, 3)",
+                file=self.source or None, field="com_m", value=com.shape,
+            )
         for name in ("com_m", "cop_m", "com_velocity_m_per_s"):
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.shape != com.shape:
@@ -162,7 +177,10 @@ class SlipInputs:
             object.__setattr__(self, name, _readonly(arr))
         phase = tuple(str(p) for p in self.phase)
         if len(phase) != n:
-            raise InputError(f"needs one label per frame ({n})", file=self.source or None, field="phase", value=len(phase))
+            raise InputError(
+                f"needs one label per frame ({n})",
+                file=self.source or None, field="phase", value=len(phase),
+            )
         stance = np.asarray(self.in_stance, dtype=bool)
         frame = np.asarray(self.frame, dtype=int)
         if stance.shape != (n,) or frame.shape != (n,):
@@ -262,7 +280,10 @@ class SlipInputs:
         stance = np.array([s != "" for s in legs])
         bad = np.flatnonzero(stance & ~np.all(np.isfinite(cop), axis=1))
         if bad.size:
-            raise InputError(f"COP is NaN in stance at frame {bad[0]}", file=where, field="cop_m", value=cop[bad[0]].tolist())
+            raise InputError(
+                f"COP is NaN in stance at frame {bad[0]}",
+                file=where, field="cop_m", value=cop[bad[0]].tolist(),
+            )
         # Index of the stance frame whose COP (and leg) each frame uses.
         idx = np.arange(n)
         src = np.where(stance, idx, -1)
@@ -291,7 +312,7 @@ class SlipInputs:
     @classmethod
     def from_trajectory(
         cls,
-        trajectory,
+        trajectory: "Trajectory",
         *,
         leg_names: tuple[str, str] = ("prosthetic", "intact"),
         flight_cop: Literal["last", "next"] = "last",
@@ -509,11 +530,17 @@ class MarkerMap:
             If ``inputs`` has another number of axes or a phase this map was not fitted on.
         """
         if inputs.dim != self.dim:
-            raise InputError(f"the map is {self.dim}-D, the inputs are {inputs.dim}-D", file=inputs.source or None, field="com_m", value=inputs.com_m.shape)
+            raise InputError(
+                f"the map is {self.dim}-D, the inputs are {inputs.dim}-D",
+                file=inputs.source or None, field="com_m", value=inputs.com_m.shape,
+            )
         known = self.phase_names()
         unknown = [p for p in inputs.phase_names() if p not in known]
         if unknown:
-            raise InputError(f"no map for this phase (fitted: {', '.join(known)})", file=inputs.source or None, field="phase", value=unknown[0])
+            raise InputError(
+                f"no map for this phase (fitted: {', '.join(known)})",
+                file=inputs.source or None, field="phase", value=unknown[0],
+            )
         out = np.empty((inputs.n_frames, len(self.marker_names), self.dim))
         for pm in self.phases:
             mask = inputs.phase_mask(pm.phase)
@@ -836,7 +863,10 @@ def _check_markers(markers_m: np.ndarray, marker_names: Sequence[str], inputs: S
             file=where, field="markers_m", value=mk.shape,
         )
     if mk.shape[1] != len(names):
-        raise InputError(f"{len(names)} names for {mk.shape[1]} markers", file=where, field="marker_names", value=len(names))
+        raise InputError(
+            f"{len(names)} names for {mk.shape[1]} markers",
+            file=where, field="marker_names", value=len(names),
+        )
     if len(set(names)) != len(names):
         dup = next(s for s in names if names.count(s) > 1)
         raise InputError("marker names must be unique", file=where, field="marker_names", value=dup)
@@ -896,16 +926,21 @@ def fit_marker_map(
 
     Examples
     --------
-    >>> fit = fit_marker_map(markers, inputs, marker_names=names)  # doctest: +SKIP
+    On the stance of the pyorerun ``Running_0002.c3d`` trial (see the tests):
+
+    >>> fit = fit_marker_map(markers, inputs, marker_names=labels)  # doctest: +SKIP
     >>> fit.require_success().stance_errors.summary()  # doctest: +SKIP
-    '2.1 +/- 1.0 mm over 480 frames; per-marker maxima from ...'
+    '3.06 +/- 2.78 mm over 55 frames; per-marker maxima from 2.44 mm (LAcromium) to 20.51 mm (LPHAL2)'
     """
     where = inputs.source or None
     if form not in FORMS:
         raise InputError(f"must be one of {', '.join(FORMS)}", file=where, field="form", value=form)
     blocks = tuple(features)
     if form == "quadratic" and (not blocks or any(b not in FEATURE_BLOCKS for b in blocks) or len(set(blocks)) != len(blocks)):
-        raise InputError(f"must be distinct blocks from {', '.join(FEATURE_BLOCKS)}", file=where, field="features", value=list(blocks))
+        raise InputError(
+            f"must be distinct blocks from {', '.join(FEATURE_BLOCKS)}",
+            file=where, field="features", value=list(blocks),
+        )
     if origin_margin_m is not None and (not math.isfinite(origin_margin_m) or origin_margin_m <= 0):
         raise InputError("must be > 0 m or None", file=where, field="origin_margin_m", value=origin_margin_m)
     if not math.isfinite(ridge) or ridge < 0:
@@ -914,7 +949,10 @@ def fit_marker_map(
     wanted = inputs.phase_names() if phases is None else tuple(phases)
     missing = [p for p in wanted if p not in inputs.phase_names()]
     if missing:
-        raise InputError(f"no frames in this phase (present: {', '.join(inputs.phase_names())})", file=where, field="phases", value=missing[0])
+        raise InputError(
+            f"no frames in this phase (present: {', '.join(inputs.phase_names())})",
+            file=where, field="phases", value=missing[0],
+        )
     p_dim = inputs.dim * len(blocks)
     need = 3 if form == "paper" else 1 + p_dim + p_dim * (p_dim + 1) // 2
     maps, solves = [], []
@@ -1013,7 +1051,10 @@ def cross_validate(
         test = inputs.subset(out)
         lacking = [p for p in test.phase_names() if p not in train.phase_names()]
         if lacking:
-            raise InputError("only one contact has this phase: nothing to fit it on", file=inputs.source or None, field="phase", value=lacking[0])
+            raise InputError(
+                "only one contact has this phase: nothing to fit it on",
+                file=inputs.source or None, field="phase", value=lacking[0],
+            )
         fit = fit_marker_map(markers[~out], train, marker_names=names, phases=test.phase_names(), **fit_options)
         ok &= fit.success
         statuses.update(s.status for s in fit.solves)
@@ -1172,7 +1213,10 @@ def reconstruct(
             if cp.marker not in names:
                 raise InputError("unknown marker", field="contact.points.marker", value=cp.marker)
             if len(cp.offset_m) != marker_map.dim:
-                raise InputError(f"offset must have {marker_map.dim} components", field="contact.points.offset_m", value=cp.offset_m)
+                raise InputError(
+                    f"offset must have {marker_map.dim} components",
+                    field="contact.points.offset_m", value=cp.offset_m,
+                )
             mask = inputs.phase_mask(cp.phase)
             if not mask.any():
                 continue
