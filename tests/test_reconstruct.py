@@ -12,6 +12,7 @@ stance on a force plate); skipped when ../shared/data is absent.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -232,6 +233,16 @@ def test_fits_reproduce_the_synthetic_body(fits, training):
         assert s.objective_m2 <= by_phase[s.phase] * (1 + 1e-9)
     assert quad.stance_errors.mean_mm <= paper.stance_errors.mean_mm
     assert np.all(quad.errors.per_marker_mean_mm <= paper.errors.per_marker_mean_mm + 1e-9)
+
+
+def test_separate_maps_per_leg_matter(training, fits):
+    """One map for both legs' stances (and one for all flights) cannot tell which leg carries
+    the blade: measured 94 mm in stance against 9.85 mm with a map per leg."""
+    inputs, markers = training
+    merged = dataclasses.replace(inputs, phase=tuple(p.split(":")[0] for p in inputs.phase))
+    one = fit_marker_map(markers, merged, marker_names=NAMES).require_success()
+    assert one.map.phase_names() == ("stance", "flight")
+    assert one.stance_errors.mean_mm > 5 * fits["quadratic"].stance_errors.mean_mm
 
 
 def test_paper_form_origin_is_stated(training):
