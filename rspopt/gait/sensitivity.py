@@ -19,8 +19,8 @@ nonzero multiplier. Differentiating stationarity and the active constraints give
 with ``H`` the Hessian of the Lagrangian ``L = f + lam_g' g`` and ``J_A`` the Jacobian of the
 active rows (an active variable bound is a row of the identity, with zero right-hand side). The
 derivative of the optimal objective is the envelope theorem, ``df*/dp = dL/dp`` at fixed ``x``.
-A constraint that sits on its bound with a (numerically) zero multiplier is *weakly active*: the
-derivative is then one-sided and :attr:`NLPSensitivity.weakly_active` lists it.
+A constraint that sits on its bound with a (nearly) zero multiplier is *weakly active*: the
+derivative may then be one-sided, and :attr:`NLPSensitivity.weakly_active` lists it.
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ __all__ = [
     "ParametricSolver",
     "optimum_sensitivity",
     "finite_difference_sensitivity",
+    "from_solution",
 ]
 
 _IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -135,11 +136,19 @@ class ParametricSolver:
         Extra Ipopt options (``tol`` 1e-12 by default: finite differences need tight solves).
     expand:
         Expand MX to SX.
+    warm_start:
+        Start Ipopt from the given multipliers with a small barrier parameter (for re-solves near
+        a known solution, as finite differences and continuation do). Without multipliers in
+        :meth:`solve` the solve is then a poor cold start: keep it False for those.
     """
 
-    def __init__(self, nlp: ParametricNLP, *, ipopt: dict | None = None, expand: bool = False) -> None:
+    def __init__(self, nlp: ParametricNLP, *, ipopt: dict | None = None, expand: bool = False,
+                 warm_start: bool = False) -> None:
         self.nlp = nlp
         opts = {"tol": 1e-12, "print_level": 0, "sb": "yes", "max_iter": 500}
+        if warm_start:
+            opts.update({"warm_start_init_point": "yes", "mu_init": 1e-7, "warm_start_bound_push": 1e-9,
+                         "warm_start_mult_bound_push": 1e-9, "warm_start_slack_bound_push": 1e-9})
         opts.update(ipopt or {})
         self._solver = ca.nlpsol("parametric", "ipopt", {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g},
                                  {"ipopt": opts, "print_time": False, "expand": expand})
@@ -188,7 +197,8 @@ class NLPSensitivity:
     active_constraints, active_bounds:
         Indices of the active rows of ``g`` and of the active variable bounds.
     weakly_active:
-        Indices of inequality rows on their bound with a zero multiplier (derivatives one-sided).
+        Indices of inequality rows on their bound with a (nearly) zero multiplier: strict
+        complementarity is in doubt and the derivatives may be one-sided there.
     kkt_residual:
         Relative residual of the linear KKT solve.
     """
@@ -225,7 +235,8 @@ def optimum_sensitivity(
     solution: ParametricSolution,
     *,
     multiplier_tol: float = 1e-9,
-    primal_tol: float = 1e-7,
+    primal_tol: float = 1e-6,
+    weak_tol: float = 1e-4,
 ) -> NLPSensitivity:
     """Parametric sensitivities of a (successful) solution, with active-set handling.
 
@@ -236,9 +247,11 @@ def optimum_sensitivity(
     solution:
         A successful solve at ``solution.p`` (a failed one raises :class:`SolverFailure`).
     multiplier_tol:
-        A multiplier larger in magnitude than this marks a row or bound as active.
+        A row or bound on its bound with a multiplier larger in magnitude than this is active.
     primal_tol:
-        A row within this of its bound with a smaller multiplier is reported as weakly active.
+        Distance to a bound below which a row or variable counts as on it.
+    weak_tol:
+        A row on its bound with a multiplier below this is reported as weakly active.
 
     Examples
     --------
@@ -254,19 +267,28 @@ def optimum_sensitivity(
     H, Hxp, J, Jp = _sparse(H), _sparse(Hxp), _sparse(J), _sparse(Jp)
     gv = np.array(gv).ravel()
     eq = nlp.lbg == nlp.ubg
-    act_g = np.nonzero(eq | (np.abs(lam_g) > multiplier_tol))[0]
+    # Active: on the bound (within primal_tol) with a nonzero multiplier. An interior-point
+    # multiplier of a row off its bound is an artefact of the barrier and must not count.
     slack = np.minimum(np.abs(gv - nlp.lbg), np.abs(nlp.ubg - gv))
-    weak = np.nonzero(~eq & (np.abs(lam_g) <= multiplier_tol) & (slack < primal_tol))[0]
+    on_g = slack < primal_tol
+    act_g = np.nonzero(eq | (on_g & (np.abs(lam_g) > multiplier_tol)))[0]
+    # On the bound with a tiny multiplier: strict complementarity is in doubt (an interior point
+    # method leaves ~sqrt(mu) there), so the derivative may be one-sided.
+    weak = np.nonzero(~eq & on_g & (np.abs(lam_g) <= weak_tol))[0]
     fixed = nlp.lbx == nlp.ubx
-    act_x = np.nonzero(fixed | (np.abs(lam_x) > multiplier_tol))[0]
+    on_x = np.minimum(np.abs(x - nlp.lbx), np.abs(nlp.ubx - x)) < primal_tol
+    act_x = np.nonzero(fixed | (on_x & (np.abs(lam_x) > multiplier_tol)))[0]
     nx, npar = x.size, p.size
     E = sp.csc_matrix((np.ones(act_x.size), (np.arange(act_x.size), act_x)), shape=(act_x.size, nx))
     JA = J[act_g, :]
     A = sp.bmat([[JA], [E]], format="csc") if (act_g.size + act_x.size) else sp.csc_matrix((0, nx))
     K = sp.bmat([[H, A.T], [A, None]], format="csc") if A.shape[0] else H.tocsc()
     rhs = -np.vstack([Hxp.toarray(), Jp[act_g, :].toarray(), np.zeros((act_x.size, npar))])
-    lu = spla.splu(K)
-    sol = lu.solve(rhs)
+    try:
+        sol = spla.splu(K).solve(rhs)
+    except RuntimeError as err:
+        raise SolverFailure("singular KKT matrix", "the active constraints are degenerate at the solution "
+                            f"(LICQ or second-order sufficiency fails): {err}") from None
     res = np.linalg.norm(K @ sol - rhs) / max(np.linalg.norm(rhs), 1e-300)
     dx = sol[:nx, :]
     df_env = np.array(glp).ravel()
@@ -275,6 +297,16 @@ def optimum_sensitivity(
         p=p.copy(), f=solution.f, df_dp=df_env, df_dp_chain=df_chain, dx_dp=dx,
         active_constraints=act_g, active_bounds=act_x, weakly_active=weak, kkt_residual=float(res),
     )
+
+
+def from_solution(p: np.ndarray, f: float, x: np.ndarray, lam_g: np.ndarray, lam_x: np.ndarray,
+                  g: np.ndarray, *, status: str = "Solve_Succeeded", iterations: int = 0,
+                  solve_time_s: float = 0.0) -> ParametricSolution:
+    """A :class:`ParametricSolution` from a solve done elsewhere (e.g. a co-design result)."""
+    return ParametricSolution(success=status in _IPOPT_SUCCESS, status=status, iterations=iterations,
+                              solve_time_s=solve_time_s, p=np.asarray(p, dtype=float).copy(), f=float(f),
+                              x=np.asarray(x, dtype=float), lam_g=np.asarray(lam_g, dtype=float),
+                              lam_x=np.asarray(lam_x, dtype=float), g=np.asarray(g, dtype=float))
 
 
 def finite_difference_sensitivity(

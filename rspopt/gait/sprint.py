@@ -275,6 +275,8 @@ class SprintNLP:
         Rows of ``g`` that keep the schedule the simulator's (their activity is reported).
     design_rows:
         Rows of ``g`` of the blade bounds and the optional force/compression limits.
+    row_tags:
+        What each row of ``g`` is, in words (``"liftoff at F = 0"``, ``"K_min"``, ...).
     outputs:
         ``casadi.Function`` ``(x, p) -> (sprint_time, durations, blade_peak_force, blade_max_compression)``.
     """
@@ -296,6 +298,7 @@ class SprintNLP:
     scale_D: float
     validity_rows: np.ndarray
     design_rows: np.ndarray
+    row_tags: np.ndarray = field(repr=False)
     outputs: ca.Function = field(repr=False)
 
 
@@ -575,7 +578,7 @@ def build_sprint_nlp(
         lbg=np.array(lbg), ubg=np.array(ubg),
         x0=x0, p0=problem.parameter_values(), schedule=schedule,
         index_K=0, index_D=1, scale_K=_K_SCALE, scale_D=_D_SCALE,
-        validity_rows=validity, design_rows=design, outputs=outputs,
+        validity_rows=validity, design_rows=design, row_tags=tags_arr, outputs=outputs,
     )
 
 
@@ -697,21 +700,7 @@ def _solution(problem, nlp, out, stats, solve_time, build_time, sim_settings, lb
         slack = np.minimum(gv[rows] - nlp.lbg[rows], nlp.ubg[rows] - gv[rows])
         return rows[(np.abs(lam_g[rows]) > 1e-8) | (slack < 1e-8)]
 
-    tag_names = ["K_min", "K_max", "D_min", "D_max"]
-    if problem.max_blade_force_n is not None:
-        tag_names.append("max_blade_force")
-    if problem.max_blade_compression_m is not None:
-        tag_names.append("max_blade_compression")
-    # Design rows come in blocks: 4 scalar bounds, then one row per RK4 sample per limit.
-    n_force = int(np.asarray(nlp.outputs.size1_out(3)))  # scalar; the sample count is below
-    design_rows = nlp.design_rows
-    names_per_row = ["K_min", "K_max", "D_min", "D_max"]
-    n_lim = design_rows.size - 4
-    limits = tag_names[4:]
-    for name in limits:
-        names_per_row += [name] * (n_lim // max(len(limits), 1))
-    active = tuple(sorted({names_per_row[int(np.nonzero(design_rows == r)[0][0])] for r in binding(design_rows)}))
-    del n_force
+    active = tuple(sorted({str(nlp.row_tags[r]) for r in binding(nlp.design_rows)}))
     boundary = bool(binding(nlp.validity_rows).size)
     sim = simulate_sprint(problem.biped.with_blade(K=K, D=D) if K > 0 else problem.biped, problem.initial,
                           sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2)

@@ -1,0 +1,101 @@
+"""Parametric sensitivities of NLP optima against central finite differences."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from rspopt.errors import SolverFailure
+from rspopt.gait.sensitivity import (
+    ParametricNLP,
+    ParametricSolver,
+    finite_difference_sensitivity,
+    from_solution,
+    optimum_sensitivity,
+)
+from rspopt.gait.sprint import (
+    PARAMETER_NAMES,
+    SprintCodesignProblem,
+    SprintDiscretisation,
+    SprintSolverSettings,
+    solve_sprint_codesign,
+)
+from rspopt.params import Biped, table1_recording
+from rspopt.simulate import InitialState
+
+
+def _toy() -> ParametricNLP:
+    # min (x1 - p1)^2 + 2 (x2 - p2)^2  s.t.  x1 + x2 <= p3,  x1 >= 0.5
+    x = ca.SX.sym("x", 2)
+    p = ca.SX.sym("p", 3)
+    f = (x[0] - p[0]) ** 2 + 2 * (x[1] - p[1]) ** 2
+    return ParametricNLP(x, p, f, x[0] + x[1] - p[2], [0.5, -np.inf], [np.inf, np.inf], [-np.inf], [0.0],
+                         x0=np.array([1.0, 0.0]))
+
+
+def test_toy_active_constraint_matches_closed_form():
+    nlp = _toy()
+    p0 = np.array([2.0, 1.0, 1.5])
+    sol = ParametricSolver(nlp).solve(p0).require_success()
+    sens = optimum_sensitivity(nlp, sol)
+    # Closed form with x1 + x2 = p3 active: x1 = (p1 + 2 (p3 - p2)) / 3.
+    np.testing.assert_allclose(sol.x, [(2 + 2 * 0.5) / 3, 1.5 - 1.0], atol=1e-9)
+    np.testing.assert_allclose(sens.dx_dp, [[1 / 3, -2 / 3, 2 / 3], [-1 / 3, 2 / 3, 1 / 3]], atol=1e-8)
+    lam = 2 * (p0[0] - sol.x[0])  # multiplier of the active row, from stationarity in x1
+    np.testing.assert_allclose(sens.df_dp, [lam, -4 * (sol.x[1] - p0[1]), -lam], rtol=1e-7)
+    np.testing.assert_allclose(sens.df_dp, sens.df_dp_chain, rtol=1e-7)
+    assert list(sens.active_constraints) == [0] and sens.active_bounds.size == 0
+
+
+def test_toy_active_bound_freezes_that_variable():
+    nlp = _toy()
+    solver = ParametricSolver(nlp)
+    sol = solver.solve([0.0, 0.5, 1.5]).require_success()  # x1 pressed on its bound 0.5, row inactive
+    sens = optimum_sensitivity(nlp, sol)
+    assert list(sens.active_bounds) == [0] and sens.active_constraints.size == 0
+    np.testing.assert_allclose(sens.dx_dp[0], 0.0, atol=1e-12)
+    for i in range(3):
+        fd_f, fd_x = finite_difference_sensitivity(solver, sol, i, relative_step=1e-5)
+        assert sens.df_dp[i] == pytest.approx(fd_f, rel=1e-5, abs=1e-8)
+        np.testing.assert_allclose(sens.dx_dp[:, i], fd_x, rtol=1e-5, atol=1e-7)
+
+
+def test_weakly_active_row_is_reported():
+    nlp = _toy()
+    sol = ParametricSolver(nlp).solve([0.0, 1.0, 1.5]).require_success()  # x1 + x2 = p3 with zero multiplier
+    assert list(optimum_sensitivity(nlp, sol).weakly_active) == [0]
+
+
+def test_failed_solution_has_no_sensitivity():
+    nlp = _toy()
+    sol = ParametricSolver(nlp, ipopt={"max_iter": 1}).solve([2.0, 1.0, 1.5])
+    assert not sol.success
+    with pytest.raises(SolverFailure):
+        optimum_sensitivity(nlp, sol)
+
+
+@pytest.fixture(scope="module")
+def sprint_optimum():
+    rec = table1_recording("sprinter_1e90")
+    athlete = Biped(66.5, rec.prosthetic, rec.intact)
+    prob = SprintCodesignProblem(athlete, InitialState.at_touchdown(athlete, 7.11), max_blade_compression_m=0.25)
+    sol = solve_sprint_codesign(prob, settings=SprintSolverSettings(discretisation=SprintDiscretisation(4, 8)))
+    sol.require_success()
+    assert sol.active_design == ("max_blade_compression",) and not sol.on_schedule_boundary
+    nlp = ParametricNLP.of(sol.nlp)
+    g = np.array(ca.Function("g", [nlp.x, nlp.p], [nlp.g])(sol.x, sol.nlp.p0)).ravel()
+    psol = from_solution(sol.nlp.p0, sol.sprint_time_s, sol.x, sol.lam_g, sol.lam_x, g, status=sol.status)
+    return sol, nlp, psol, optimum_sensitivity(nlp, psol), ParametricSolver(nlp, warm_start=True)
+
+
+@pytest.mark.parametrize("name", ["mass_kg", "prosthetic_theta0_rad", "intact_K_n_per_m", "max_blade_compression_m"])
+def test_sprint_codesign_sensitivity_matches_central_differences(sprint_optimum, name):
+    sol, nlp, psol, sens, solver = sprint_optimum
+    assert sens.kkt_residual < 1e-9
+    i = PARAMETER_NAMES.index(name)
+    fd_f, fd_x = finite_difference_sensitivity(solver, psol, i)
+    assert sens.df_dp[i] == pytest.approx(fd_f, rel=1e-4)
+    k, d = sol.nlp.index_K, sol.nlp.index_D
+    assert sens.dx_dp[k, i] == pytest.approx(fd_x[k], rel=1e-4)
+    assert sens.dx_dp[d, i] == pytest.approx(fd_x[d], rel=1e-4)

@@ -1,0 +1,98 @@
+"""The 100 m sprint co-design NLP against the paper's forward simulation (the oracle)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rspopt.errors import InputError, SolverFailure
+from rspopt.gait.sprint import (
+    SprintCodesignProblem,
+    SprintDiscretisation,
+    SprintSchedule,
+    SprintSolverSettings,
+    solve_sprint_codesign,
+)
+from rspopt.params import Biped, table1_recording
+from rspopt.simulate import InitialState, simulate_sprint
+
+COARSE = SprintSolverSettings(discretisation=SprintDiscretisation(4, 8))
+
+
+@pytest.fixture(scope="module")
+def athlete() -> Biped:
+    rec = table1_recording("sprinter_1e90")
+    return Biped(66.5, rec.prosthetic, rec.intact)
+
+
+@pytest.fixture(scope="module")
+def start(athlete) -> InitialState:
+    return InitialState.at_touchdown(athlete, 7.11)
+
+
+def test_schedule_is_the_simulators(athlete, start):
+    res = simulate_sprint(athlete, start)
+    sch = SprintSchedule.from_simulation(res)
+    assert sch.n_steps == len(res.steps) == 38
+    assert sch.legs[0] == "prosthetic" and not sch.initial_flight
+    # Liftoffs below the next leg's H0 hand over at once: the pseudo-code does that often.
+    assert 0 < sum(sch.flight_after) < sch.n_steps - 1
+    assert not sch.finish_in_stance  # Table 1 Sprinter: the finish falls in a flight
+
+
+def test_fixed_blade_sprint_time_equals_simulator(athlete, start):
+    # RK4 at T/48 (about 1.7e-3 s) per stance; the benchmark measures T/200 (7e-10 s agreement).
+    settings = SprintSolverSettings(discretisation=SprintDiscretisation(6, 8))
+    sol = solve_sprint_codesign(SprintCodesignProblem(athlete, start), settings=settings, fix_blade=True)
+    sol.require_success()
+    sim = simulate_sprint(athlete, start)
+    assert sol.K_n_per_m == pytest.approx(athlete.prosthetic.K, rel=1e-12)
+    assert abs(sol.sprint_time_s - sim.sprint_time_s) < 1e-6
+    assert sol.sprint_time_s == pytest.approx(8.576, abs=5e-4)
+    assert sol.simulated_schedule_matches
+    np.testing.assert_allclose(sol.stance_time_s, sim.steps.stance_time_s, atol=1e-5)
+
+
+def test_compression_limit_gives_interior_optimum_that_resimulates(athlete, start):
+    prob = SprintCodesignProblem(athlete, start, max_blade_compression_m=0.25)
+    sol = solve_sprint_codesign(prob, settings=COARSE).require_success()
+    assert sol.active_design == ("max_blade_compression",)
+    assert not sol.on_schedule_boundary
+    lo, hi = prob.stiffness_bounds_n_per_m
+    assert lo + 100 < sol.K_n_per_m < hi - 100
+    assert sol.blade_max_compression_m == pytest.approx(0.25, abs=1e-7)
+    # The oracle: the paper's simulator at the optimal blade takes the same steps and time.
+    sim = simulate_sprint(athlete.with_blade(K=sol.K_n_per_m, D=sol.D_ns_per_m), start)
+    assert sol.simulated_schedule_matches
+    assert abs(sim.sprint_time_s - sol.sprint_time_s) < 1e-6
+    blade = [i for i, leg in enumerate(sim.steps.leg) if leg == "prosthetic"]
+    # The limit holds on the NLP's RK4 grid (T/32 here); between its samples the simulator's finer
+    # grid can see the peak a little higher, by O(h^2): 4e-5 m measured.
+    assert sim.steps.max_compression_m[blade].max() <= 0.25 + 1e-4
+
+
+def test_unconstrained_optimum_improves_on_the_measured_blade(athlete, start):
+    sol = solve_sprint_codesign(SprintCodesignProblem(athlete, start), settings=COARSE).require_success()
+    assert sol.sprint_time_s < simulate_sprint(athlete, start).sprint_time_s - 0.01
+    assert abs(sol.simulated_sprint_time_s - sol.sprint_time_s) < 1e-6
+    # Measured: the sprint time jumps between schedules, so the one-schedule optimum sits on a
+    # schedule boundary rather than on a K or D bound.
+    assert sol.on_schedule_boundary
+
+
+def test_failed_solve_is_not_an_optimum(athlete, start):
+    settings = SprintSolverSettings(discretisation=SprintDiscretisation(2, 4), max_iter=2)
+    sol = solve_sprint_codesign(SprintCodesignProblem(athlete, start), settings=settings)
+    assert not sol.success and sol.status == "Maximum_Iterations_Exceeded"
+    with pytest.raises(SolverFailure):
+        sol.require_success()
+
+
+def test_bad_problems_raise_input_error(athlete, start):
+    with pytest.raises(InputError, match="stiffness_bounds"):
+        SprintCodesignProblem(athlete, start, stiffness_bounds_n_per_m=(2e4, 1e4))
+    with pytest.raises(InputError, match="max_blade_force"):
+        SprintCodesignProblem(athlete, start, max_blade_force_n=-1.0)
+    fallen = athlete.with_blade(D=3000.0)  # heavy damping: the model falls (paper, Fig. 8)
+    with pytest.raises(InputError, match="did not finish"):
+        solve_sprint_codesign(SprintCodesignProblem(fallen, start), settings=COARSE)
