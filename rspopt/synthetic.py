@@ -419,8 +419,6 @@ def synthetic_dataset(config: SyntheticConfig | None = None, *, biped: Biped | N
     """
     cfg = config or SyntheticConfig()
     biped = biped or truth_biped(cfg)
-    g = GRAVITY_M_PER_S2
-    m = biped.mass_kg
     # Separate streams: the trials' touchdown states do not change when the noise changes.
     trial_seq, noise_seq = np.random.SeedSequence(cfg.seed).spawn(2)
     trial_rng, rng = np.random.default_rng(trial_seq), np.random.default_rng(noise_seq)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -250,3 +251,35 @@ def test_single_stance_has_no_spread():
     fit = identify_leg([_stance()])
     assert fit.success and fit.K == pytest.approx(2e4, rel=1e-6) and fit.D == pytest.approx(10.0, abs=1e-4)
     assert math.isnan(fit.K_sd) and math.isnan(fit.H0_sd) and math.isnan(fit.force_error_pct_sd)
+
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+FUKUCHI = DATA / "fukuchi2017-rbds001" / "RBDS001runT35.c3d"
+
+
+@pytest.mark.skipif(not FUKUCHI.exists(), reason=f"shared running data not found at {FUKUCHI}")
+def test_real_treadmill_running():
+    # Fukuchi et al. (2017), PeerJ 5:e3298, CC BY 4.0: subject RBDS001 (62 kg) at 3.5 m/s,
+    # ~85 stances. Leg stiffness of runners at this speed is ~10-12 kN/m in the literature.
+    from rspopt.measured import ComFromMarkers, read_c3d, stances_from_trial
+
+    stances = stances_from_trial(
+        read_c3d(FUKUCHI),
+        com=ComFromMarkers(("L.ASIS", "R.ASIS", "L.PSIS", "R.PSIS")),
+        foot_markers={"right": ("R.Heel.Bottom", "R.MT1"), "left": ("L.Heel.Bottom", "L.MT1")},
+        belt_speed_m_per_s=3.5,
+    )
+    fits = identify_legs(stances, bootstrap=100)
+    assert set(fits) == {"left", "right"}
+    for fit in fits.values():
+        fit.require_success()
+        assert fit.closed_form_agrees is True
+        assert fit.n_stances > 30
+        assert 7e3 < fit.K < 2e4
+        assert 0.9 < fit.L0 < 1.3
+        assert fit.K_sd < 0.05 * fit.K
+        # The paper reports 10.4 +/- 6.5 % on its sprinter; a linear leg fits running as well.
+        assert fit.force_error_pct_mean < 20.0
+        fit.to_leg_params()
+    # Left and right legs of a healthy runner agree within a few percent.
+    assert fits["left"].K == pytest.approx(fits["right"].K, rel=0.1)
