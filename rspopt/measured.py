@@ -420,26 +420,29 @@ class ComFromForce:
         COM velocity (lab frame), m/s: at the first force sample, or with ``periodic=True`` the
         mean over the trial (on a treadmill (0, 0, 0)).
     periodic:
-        Steady running over many strides (a treadmill trial). Integration drift (from a small
+        Steady running over whole strides (a treadmill trial). Integration drift (from a small
         error in mass or force offset, and the random walk of force noise) is removed from the
-        integrated velocity and again from the position: first the least-squares line, then a
+        integrated velocity (first its least-squares line) and again from the position: a
         zero-lag high-pass (2nd-order Butterworth, forwards and backwards, cut-off
-        ``drift_cutoff_hz``); the declared means are then added back. Without it, an error of 1 % of body weight drifts the COM by metres in
-        30 s.
+        ``drift_cutoff_hz``); the declared means are then added back. Without it, an error of
+        1 % of body weight drifts the COM by metres in 30 s.
     drift_cutoff_hz:
         Cut-off of that high-pass, Hz; keep it well below the step frequency (~2.5-3.5 Hz in
-        running) so the COM's stance-flight oscillation passes unchanged.
+        running) so the COM's stance-flight oscillation passes unchanged. ``None`` removes the
+        line only: for a record of one or a few whole strides, too short for the filter (it needs
+        two periods of the cut-off).
     """
 
     mass_kg: float
     position_m: tuple[float, float, float]
     velocity_m_per_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     periodic: bool = False
-    drift_cutoff_hz: float = 0.5
+    drift_cutoff_hz: float | None = 0.5
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mass_kg", _positive("com.mass_kg", self.mass_kg))
-        object.__setattr__(self, "drift_cutoff_hz", _positive("com.drift_cutoff_hz", self.drift_cutoff_hz))
+        if self.drift_cutoff_hz is not None:
+            object.__setattr__(self, "drift_cutoff_hz", _positive("com.drift_cutoff_hz", self.drift_cutoff_hz))
         for name in ("position_m", "velocity_m_per_s"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (3,) or not np.all(np.isfinite(v)):
@@ -606,6 +609,12 @@ def _rotate(arr: np.ndarray | None, R: np.ndarray) -> np.ndarray | None:
 # --------------------------------------------------------------------------------------------
 
 
+def _rate(value: float, *, file: Path, field: str) -> float:
+    if not math.isfinite(value) or value <= 0:
+        raise InputError("sample rate must be > 0 Hz", file=file, field=field, value=value)
+    return float(value)
+
+
 def _existing(path: str | Path) -> Path:
     p = Path(path)
     if not p.is_file():
@@ -666,7 +675,8 @@ def read_c3d(
             i += 1
         labels = [s.strip() for s in labels[: pts.shape[1]]]
         marker_pos = np.transpose(pts[:3], (2, 1, 0)) * scale
-        markers = (labels, _positive(f"{p}: POINT:RATE", rate), marker_pos, first / rate)
+        rate = _rate(rate, file=p, field="POINT:RATE")
+        markers = (labels, rate, marker_pos, first / rate)
 
     plates = [pf for pf in c["data"].get("platform", []) if np.asarray(pf["force"]).shape[-1] > 0]
     if not plates:
@@ -674,7 +684,7 @@ def read_c3d(
             raise InputError("no force plate data (FORCE_PLATFORM group absent, unused or without analog samples)", file=p, field="FORCE_PLATFORM")
         forces = None
     else:
-        arate = _positive(f"{p}: ANALOG:RATE", float(np.ravel(params["ANALOG"]["RATE"]["value"])[0]))
+        arate = _rate(float(np.ravel(params["ANALOG"]["RATE"]["value"])[0]), file=p, field="ANALOG:RATE")
         afirst = int(c["header"]["analogs"]["first_frame"])
         f, cop, tz = [], [], []
         for i, pf in enumerate(plates):
@@ -1067,16 +1077,23 @@ def _padlen(n: int, rate_hz: float, cutoff_hz: float) -> int:
     return int(min(n - 1, math.ceil(3.0 * rate_hz / cutoff_hz)))
 
 
-def _highpass(x: np.ndarray, rate_hz: float, cutoff_hz: float, *, file: Path) -> np.ndarray:
-    # The least-squares line is removed first: it is most of the drift (a constant acceleration
-    # error makes a velocity ramp), and a filter alone leaves transients of a ramp at the ends.
+def _highpass(x: np.ndarray, rate_hz: float, cutoff_hz: float | None, *, file: Path, line: bool) -> np.ndarray:
+    # For the velocity the least-squares line is removed first: it is most of the drift (a
+    # constant acceleration error makes a velocity ramp), and a filter alone leaves transients
+    # of a ramp at the ends. The position of a detrended velocity has no trend left, and a line
+    # fitted to an oscillation over a finite record is not zero, so it loses its mean only.
+    if line:
+        u = np.linspace(-1.0, 1.0, x.shape[0])
+        A = np.column_stack([np.ones_like(u), u])
+        x = x - A @ np.linalg.lstsq(A, x, rcond=None)[0]
+    else:
+        x = x - x.mean(axis=0)
+    if cutoff_hz is None:
+        return x
     if cutoff_hz >= 0.5 * rate_hz:
         raise InputError(f"cut-off must be below the Nyquist frequency {0.5 * rate_hz:g} Hz", file=file, field="com.drift_cutoff_hz", value=cutoff_hz)
     if x.shape[0] * cutoff_hz / rate_hz < 2.0:
         raise InputError("record too short for a periodic (high-passed) integration: fewer than 2 periods of the drift cut-off", file=file, field="com.periodic", value=x.shape[0] / rate_hz)
-    u = np.linspace(-1.0, 1.0, x.shape[0])
-    A = np.column_stack([np.ones_like(u), u])
-    x = x - A @ np.linalg.lstsq(A, x, rcond=None)[0]
     sos = butter(2, cutoff_hz, btype="highpass", fs=rate_hz, output="sos")
     # Mirror ("even") padding keeps the mean level of the oscillation in the pad; odd padding
     # shifts it by twice the edge value, a step that the high-pass turns into a slow transient
@@ -1119,8 +1136,9 @@ def com_trajectory(trial: Trial, com: ComFromMarkers | ComFromForce) -> np.ndarr
             vel = vel + np.asarray(com.velocity_m_per_s)
             return np.asarray(com.position_m) + cumulative_trapezoid(vel, t, axis=0, initial=0.0)
         v_mean = np.asarray(com.velocity_m_per_s)
-        vel = _highpass(vel, forces.rate_hz, com.drift_cutoff_hz, file=trial.source)
-        pos = _highpass(cumulative_trapezoid(vel, t, axis=0, initial=0.0), forces.rate_hz, com.drift_cutoff_hz, file=trial.source)
+        vel = _highpass(vel, forces.rate_hz, com.drift_cutoff_hz, file=trial.source, line=True)
+        pos = cumulative_trapezoid(vel, t, axis=0, initial=0.0)
+        pos = _highpass(pos, forces.rate_hz, com.drift_cutoff_hz, file=trial.source, line=False)
         return np.asarray(com.position_m) + np.outer(t - t.mean(), v_mean) + pos
     raise InputError("must be ComFromMarkers or ComFromForce", file=trial.source, field="com", value=type(com).__name__)
 

@@ -500,6 +500,21 @@ def test_periodic_com_integration_removes_drift_of_a_mass_error():
     np.testing.assert_allclose(periodic[core], pos[core], atol=2e-3)
 
 
+def test_periodic_line_only_for_one_stride_records():
+    # One stride (1 s of a 2 Hz bounce), COM mean declared; too short for the 0.5 Hz high-pass.
+    m, rate = 70.0, 1000.0
+    t = np.arange(0, 1.0, 1 / rate)
+    w = 2 * np.pi * 2.0
+    pos = np.column_stack([np.zeros_like(t), 1.0 + 0.04 * np.sin(w * t), np.zeros_like(t)])
+    acc = np.column_stack([np.zeros_like(t), -0.04 * w**2 * np.sin(w * t), np.zeros_like(t)])
+    trial = _force_trial(t, m * (acc + [0.0, G, 0.0]), rate)
+    with pytest.raises(InputError, match="too short") as e:
+        com_trajectory(trial, ComFromForce(m, (0.0, 1.0, 0.0), periodic=True))
+    assert e.value.field == "com.periodic"
+    com = com_trajectory(trial, ComFromForce(m, (0.0, 1.0, 0.0), periodic=True, drift_cutoff_hz=None))
+    np.testing.assert_allclose(com, pos, atol=5e-4)
+
+
 def test_mass_estimates_from_force():
     m, rate = 70.0, 1000.0
     t = np.arange(0, 2.5, 1 / rate)
