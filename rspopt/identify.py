@@ -329,7 +329,7 @@ def _bootstrap(data: _LegData, n: int, seed: int) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-def _solve_nlp(data: _LegData, bounds: IdentifyBounds) -> dict[str, object]:
+def _solve_nlp(data: _LegData, bounds: IdentifyBounds, max_iter: int) -> dict[str, object]:
     # Variables are scaled to O(1): L0 = L_ref + sL0 z0, K = sK zK, D = sD zD, with scales taken
     # from the data (not from the closed form, so that the cross-check stays independent).
     s_L0 = max(float(np.ptp(data.L)), 1e-3)
@@ -367,7 +367,7 @@ def _solve_nlp(data: _LegData, bounds: IdentifyBounds) -> dict[str, object]:
         "ipopt.acceptable_iter": 0,  # no "acceptable" early exit: the closed-form check needs the optimum
         "ipopt.nlp_scaling_method": "none",  # already scaled by hand
         "ipopt.bound_relax_factor": 0.0,  # a reported value never lies outside its bounds
-        "ipopt.max_iter": 200,
+        "ipopt.max_iter": max_iter,
         "ipopt.hessian_approximation": "exact",
     }
     solver = ca.nlpsol("identify_eq1", "ipopt", {"x": z, "f": J}, opts)
@@ -404,6 +404,7 @@ def identify_leg(
     bounds: IdentifyBounds | None = None,
     bootstrap: int = 200,
     seed: int = 0,
+    max_iter: int = 200,
 ) -> LegFit:
     """Identify L0, K, D of one leg from all its stances (Eq. 1), with uncertainty and checks.
 
@@ -417,6 +418,8 @@ def identify_leg(
         Number of bootstrap replicates over stances (0 disables it; needs >= 2 stances).
     seed:
         Seed of the bootstrap's random generator (results are reproducible).
+    max_iter:
+        Ipopt's iteration limit (the fit takes about 10).
 
     Returns
     -------
@@ -433,9 +436,11 @@ def identify_leg(
     bounds = bounds or IdentifyBounds()
     if isinstance(bootstrap, bool) or not isinstance(bootstrap, int) or bootstrap < 0:
         raise InputError("must be an integer >= 0", field="bootstrap", value=bootstrap)
+    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
+        raise InputError("must be an integer >= 1", field="max_iter", value=max_iter)
     data = _prepare(stances)
     leg = stances[0].leg
-    nlp = _solve_nlp(data, bounds)
+    nlp = _solve_nlp(data, bounds, max_iter)
     v = nlp["values"]
     cf = dict(zip(_PARAMS, _closed_form(data)))
 
@@ -512,6 +517,7 @@ def identify_legs(
     bounds: IdentifyBounds | None = None,
     bootstrap: int = 200,
     seed: int = 0,
+    max_iter: int = 200,
 ) -> dict[str, LegFit]:
     """:func:`identify_leg` for each leg found in ``stances`` (grouped by :attr:`Stance.leg`).
 
@@ -523,4 +529,7 @@ def identify_legs(
         groups.setdefault(s.leg, []).append(s)
     if not groups:
         raise InputError("no stance to identify", field="stances", value=0)
-    return {leg: identify_leg(g, bounds=bounds, bootstrap=bootstrap, seed=seed) for leg, g in groups.items()}
+    return {
+        leg: identify_leg(g, bounds=bounds, bootstrap=bootstrap, seed=seed, max_iter=max_iter)
+        for leg, g in groups.items()
+    }

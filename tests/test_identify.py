@@ -209,12 +209,18 @@ def test_to_leg_params_and_failures(noisy):
     assert (p.L0, p.K, p.D, p.H0, p.theta0) == (fit.L0, fit.K, fit.D, fit.H0, fit.theta0)
     with pytest.raises(InputError, match="identified.prosthetic.H0"):
         replace(fit, H0=1.2).to_leg_params()
-    failed = replace(fit, success=False, status="Maximum_Iterations_Exceeded")
+    # A genuinely unconverged solve is reported as failed, never as an optimum.
+    failed = identify_leg(noisy.stances_of("prosthetic"), bootstrap=0, max_iter=2)
+    assert not failed.success and failed.iterations == 2
+    assert failed.status == "Maximum_Iterations_Exceeded"
+    assert failed.closed_form_agrees is False
     with pytest.raises(SolverFailure) as err:
         failed.require_success()
     assert err.value.status == "Maximum_Iterations_Exceeded"
     with pytest.raises(SolverFailure):
         failed.to_leg_params()
+    with pytest.raises(InputError, match="max_iter"):
+        identify_leg(noisy.stances_of("prosthetic"), max_iter=0)
     assert fit.as_dict()["bounds"]["K_n_per_m"] == [1e3, 1e6]
 
 
