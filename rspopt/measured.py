@@ -1143,14 +1143,21 @@ def com_trajectory(trial: Trial, com: ComFromMarkers | ComFromForce) -> np.ndarr
     raise InputError("must be ComFromMarkers or ComFromForce", file=trial.source, field="com", value=type(com).__name__)
 
 
-def estimate_mass_kg(trial: Trial, *, com: ComFromMarkers | None = None) -> float:
+def estimate_mass_kg(trial: Trial, *, com: ComFromMarkers | None = None, threshold_n: float = 50.0) -> float:
     """Body mass from the vertical ground reaction force, kg.
 
     Without ``com``: mean vertical force / g, valid when the record spans whole strides of
-    steady running (a treadmill trial). With ``com``: the vertical impulse-momentum balance over
-    the part of the record covered by markers, m = int F_y dt / (g T + v_y(end) - v_y(start)),
-    with the COM velocity from the filtered marker COM; suits a short overground record with
-    one or two stances. All contacts must be on the plates.
+    steady running (a treadmill trial). With ``com``: the vertical impulse-momentum balance
+    m = int F_y dt / (g T + v_y(t1) - v_y(t0)) from the sample before the first complete contact
+    (t0) to the sample after the last (t1), within the marker range, with the COM velocity from
+    the filtered marker COM. Bounding by the contacts keeps the velocities away from the ends of
+    the record, where the zero-lag filter is least accurate; it suits a short overground record
+    with one or two stances. All contacts in that span must be on the plates.
+
+    Raises
+    ------
+    InputError
+        No force data, or (with ``com``) no complete contact within the marker range.
     """
     forces = trial.require_forces()
     t = forces.time_s
@@ -1158,14 +1165,14 @@ def estimate_mass_kg(trial: Trial, *, com: ComFromMarkers | None = None) -> floa
     if com is None:
         return float(np.mean(fy) / GRAVITY_M_PER_S2)
     tm, c = _marker_com(trial, com)
-    inside = (t >= tm[0]) & (t <= tm[-1])
-    ti = t[inside]
-    vy = CubicSpline(tm, c[:, 1])(ti[[0, -1]], 1)
-    impulse = float(np.trapezoid(fy[inside], ti))
-    denom = GRAVITY_M_PER_S2 * (ti[-1] - ti[0]) + float(vy[1] - vy[0])
-    if denom <= 0:
-        raise InputError("record too short or COM velocity implausible for a mass estimate", file=trial.source, field="com", value=denom)
-    return impulse / denom
+    inside = (t >= tm[0] - 1e-9) & (t <= tm[-1] + 1e-9)
+    windows = detect_stances(forces, threshold_n=threshold_n, plates="sum", valid=inside)
+    if not windows:
+        raise InputError(f"no complete contact above {threshold_n:g} N within the marker range", file=trial.source, field="forces")
+    a, b = windows[0].start - 1, windows[-1].stop
+    vy = CubicSpline(tm, c[:, 1])(t[[a, b]], 1)
+    impulse = float(np.trapezoid(fy[a : b + 1], t[a : b + 1]))
+    return impulse / (GRAVITY_M_PER_S2 * (t[b] - t[a]) + float(vy[1] - vy[0]))
 
 
 def stances_from_trial(

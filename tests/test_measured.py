@@ -515,17 +515,22 @@ def test_periodic_line_only_for_one_stride_records():
     np.testing.assert_allclose(com, pos, atol=5e-4)
 
 
-def test_mass_estimates_from_force():
+def test_mass_from_mean_force_over_whole_periods():
     m, rate = 70.0, 1000.0
-    t = np.arange(0, 2.5, 1 / rate)
+    t = np.arange(0, 2.5, 1 / rate)  # 7 whole periods of the 2.8 Hz vertical oscillation
     pos, acc = _oscillating_com(t)
-    grf = m * (acc + [0.0, G, 0.0])
-    f = grf[:, None, :]
-    markers = MarkerData(("C",), 200.0, pos[::5][:, None, :])
-    trial = Trial(Path("m"), markers, ForceData(("1",), rate, f, np.zeros_like(f), np.zeros_like(f)))
-    # 2.5 s = 7 whole periods of the vertical oscillation: the mean force is the weight.
-    assert estimate_mass_kg(trial) == pytest.approx(m, rel=5e-3)
-    assert estimate_mass_kg(trial, com=ComFromMarkers(("C",), cutoff_hz=40.0)) == pytest.approx(m, rel=5e-3)
+    trial = _force_trial(t, m * (acc + [0.0, G, 0.0]), rate)
+    assert estimate_mass_kg(trial) == pytest.approx(m, rel=1e-3)
+
+
+def test_mass_from_impulse_over_the_contacts(slip_c3d, slip_run):
+    # The simulated sprint: ~4 stances and flights, COM from the pelvis marker pair at 500 Hz.
+    trial = read_c3d(slip_c3d[0])
+    for cutoff in (20.0, 50.0):
+        mass = estimate_mass_kg(trial, com=ComFromMarkers(("LPelvis", "RPelvis"), cutoff_hz=cutoff))
+        assert mass == pytest.approx(slip_run["biped"].mass_kg, rel=5e-3)
+    with pytest.raises(InputError, match="no complete contact"):
+        estimate_mass_kg(trial, com=ComFromMarkers(("LPelvis",)), threshold_n=1e5)
 
 
 # --------------------------------------------------------------------------------------------

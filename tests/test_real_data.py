@@ -71,9 +71,13 @@ def test_pyorerun_axes_mass_and_stance(pyorerun):
     assert 1.5 < np.mean(head[:, 1]) < 1.8  # mm -> m, z up
     speed = (head[-1, 0] - head[0, 0]) / (trial.markers.time_s[-1] - trial.markers.time_s[0])
     assert 2.5 < speed < 3.5  # ~3 m/s forward
-    # Mass is not stated: the vertical impulse-momentum balance over the record gives it.
+    # Mass is not stated: the vertical impulse-momentum balance over the contact gives it
+    # (~62 kg), and it does not hinge on the COM filter.
     mass = estimate_mass_kg(trial, com=PYO_PELVIS)
-    assert 45.0 < mass < 80.0
+    assert 50.0 < mass < 75.0
+    for cutoff in (6.0, 15.0):
+        other = ComFromMarkers(PYO_PELVIS.names, cutoff_hz=cutoff)
+        assert estimate_mass_kg(trial, com=other) == pytest.approx(mass, rel=0.02)
     stances = stances_from_trial(trial, com=PYO_PELVIS, foot_markers=PYO_FEET)
     assert len(stances) == 1
     (s,) = stances
