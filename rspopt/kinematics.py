@@ -18,6 +18,7 @@ from typing import Sequence
 import numpy as np
 import pinocchio as pin
 from scipy.signal import butter, filtfilt
+from threadpoolctl import threadpool_limits
 
 from .errors import InputError, SolverFailure
 from .human import HumanModel
@@ -47,6 +48,9 @@ class IKSettings:
         Levenberg-Marquardt iterations per frame (the first frame gets 10x as many).
     step_tolerance:
         Converged when the step's norm falls below this (rad or m).
+    cost_tolerance:
+        Also converged when a step lowers the weighted squared residual by less than this
+        fraction of it.
     damping:
         Initial Levenberg-Marquardt damping, m^2 (tiny: it only steadies poorly observed axes,
         such as the spin of a toe about its one marker, at their warm-start value).
@@ -57,6 +61,7 @@ class IKSettings:
     max_iterations: int = 30
     step_tolerance: float = 1e-7
     damping: float = 1e-8
+    cost_tolerance: float = 1e-9
     max_rms_mm: float = 50.0
 
 
@@ -263,7 +268,19 @@ def solve_ik(
     sq = np.zeros(n_markers)
     count = np.zeros(n_markers)
     eye = np.eye(model.nv)
-    for f in range(n_frames):
+    # The per-frame matrices are small (231 x 70): a threaded BLAS only adds contention, which
+    # on a loaded machine made the solve ten times slower.
+    with threadpool_limits(limits=1, user_api="blas"):
+        _ik_frames(kin, data, w, q, settings, eye, qs, rms, worst, iters, conv, sq, count)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        marker_rms = 1e3 * np.sqrt(sq / count)
+    return IKResult(qs, rms, worst, marker_rms, iters, conv, human.markers.names, time.perf_counter() - start)
+
+
+def _ik_frames(kin, data, w, q, settings, eye, qs, rms, worst, iters, conv, sq, count) -> None:
+    """The frame loop of :func:`solve_ik`, filling the output arrays in place."""
+    model = kin.model
+    for f in range(len(data)):
         target = data[f]
         seen = np.all(np.isfinite(target), axis=1)
         wf = np.where(seen, w, 0.0)
@@ -291,9 +308,11 @@ def solve_ik(
                     break
                 lam *= 10.0  # the Gauss-Newton step overshot: lean towards gradient descent
             q, p, jac, res = q_new, p_new, jac_new, res_new
-            step, cost = float(np.linalg.norm(dq)), cost_new
+            step, gain, cost = float(np.linalg.norm(dq)), cost - cost_new, cost_new
             lam = max(lam / 10.0, settings.damping)
-            if step < settings.step_tolerance:
+            # Converged on a small step, or when a step no longer lowers the cost (noisy markers:
+            # Gauss-Newton then creeps linearly towards the same minimum).
+            if step < settings.step_tolerance or 0 <= gain <= settings.cost_tolerance * cost:
                 done = True
                 break
         err = np.linalg.norm(res, axis=1)
@@ -304,9 +323,6 @@ def solve_ik(
         sq += np.where(seen, err**2, 0.0)
         count += seen
         qs[f] = q
-    with np.errstate(invalid="ignore", divide="ignore"):
-        marker_rms = 1e3 * np.sqrt(sq / count)
-    return IKResult(qs, rms, worst, marker_rms, iters, conv, human.markers.names, time.perf_counter() - start)
 
 
 # --------------------------------------------------------------------------------------------
