@@ -68,6 +68,8 @@ from .errors import InputError
 from .params import GRAVITY_M_PER_S2
 from .stance import Stance
 from .synthetic import leg_axis_force
+from .tomlcheck import REQUIRED
+from .tomlcheck import Table as TomlTable
 
 __all__ = [
     "LEG_NAMES",
@@ -88,6 +90,7 @@ __all__ = [
     "com_trajectory",
     "estimate_mass_kg",
     "stances_from_trial",
+    "MeasuredSource",
 ]
 
 LEG_NAMES = ("prosthetic", "intact", "left", "right")
@@ -1282,3 +1285,181 @@ def stances_from_trial(
             )
         )
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# Problem-file section
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MeasuredSource:
+    """Where a study's measured stances come from: a ``[measured]`` problem-file section.
+
+    Attributes
+    ----------
+    path:
+        The trial file (.c3d, .trc, .mot or .sto); relative paths are relative to the problem file.
+    com:
+        How to get the COM. In TOML ``[measured.com]`` with either ``markers`` (and optional
+        ``weights``, ``cutoff_hz``) or ``mass_kg`` (a number, or ``"estimate"`` for
+        :func:`estimate_mass_kg` without markers), ``periodic``, ``drift_cutoff_hz`` (a number
+        or ``"none"``), ``velocity_m_per_s`` and either ``position_m`` or
+        ``position_from_markers`` (the mean of those markers' COM over the trial with
+        ``periodic``, else at the first force sample).
+        A force COM whose mass or position comes from the trial is completed by :meth:`load`.
+    legs:
+        ``[measured.legs]`` with exactly one of ``sequence`` (array), ``foot_markers`` (table
+        leg -> array of marker names) or ``plates`` (table plate label -> leg); stored as the
+        keyword arguments of :func:`assign_legs`.
+    kinematics_path, trc_path:
+        For OpenSim GRF tables: the coordinates file (pelvis pseudo-marker) or a TRC.
+    vertical, forward:
+        Axis declarations (``None``: each reader's default).
+    threshold_n, min_duration_s, plates, belt_speed_m_per_s, rate_window_s:
+        As in :func:`stances_from_trial`.
+    file:
+        The problem file, for error messages.
+    """
+
+    path: Path
+    com: "ComFromMarkers | ComFromForce | _PendingForceCom"
+    legs: Mapping[str, object]
+    kinematics_path: Path | None = None
+    trc_path: Path | None = None
+    vertical: str | None = None
+    forward: str = "auto"
+    threshold_n: float = 50.0
+    min_duration_s: float = 0.05
+    plates: str = "each"
+    belt_speed_m_per_s: float = 0.0
+    rate_window_s: float = 0.02
+    file: str | None = None
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, object], *, file: str | Path, prefix: str = "measured") -> "MeasuredSource":
+        """Parse and validate a ``[measured]`` table; every error names the file and field.
+
+        The trial file is not opened here (see :meth:`load`), but it must exist.
+        """
+        t = TomlTable(table, file=file, prefix=prefix)
+        base = Path(file).parent
+
+        def file_key(key: str, required: bool) -> Path | None:
+            v = t.str(key, REQUIRED if required else None)
+            if v is None:
+                return None
+            q = Path(v) if Path(v).is_absolute() else base / v
+            if not q.is_file():
+                raise t.error(key, "file not found", str(q))
+            return q
+
+        path = file_key("path", True)
+        kin = file_key("kinematics_path", False)
+        trc = file_key("trc_path", False)
+        vertical = t.str("vertical", None)
+        forward = t.str("forward", "auto")
+        threshold = t.float("threshold_n", 50.0, gt=0)
+        min_dur = t.float("min_duration_s", 0.05, gt=0)
+        plates = t.str("plates", "each", choices=("each", "sum"))
+        belt = t.float("belt_speed_m_per_s", 0.0)
+        window = t.float("rate_window_s", 0.02, gt=0)
+        com = _com_from_table(t.table("com"))
+        lt = t.table("legs")
+        rules = [k for k in ("sequence", "foot_markers", "plates") if lt.has(k)]
+        if len(rules) != 1:
+            raise lt.error(rules[1] if len(rules) > 1 else "sequence", "give exactly one of sequence, foot_markers, plates")
+        legs: dict[str, object]
+        if rules[0] == "sequence":
+            legs = {"leg_sequence": lt.strs("sequence")}
+        else:
+            sub = lt.table(rules[0])
+            if rules[0] == "foot_markers":
+                legs = {"foot_markers": {leg: sub.strs(leg) for leg in list(sub.raw)}}
+            else:
+                legs = {"plate_legs": {plate: sub.str(plate) for plate in list(sub.raw)}}
+            sub.done()
+        names = list(legs.get("leg_sequence", ())) + list(legs.get("foot_markers", {})) + list(legs.get("plate_legs", {}).values())
+        bad = [n for n in names if n not in LEG_NAMES]
+        if bad:
+            raise lt.error(rules[0], f"unknown leg name(s); use {list(LEG_NAMES)}", bad)
+        lt.done()
+        t.done()
+        return cls(path, com, legs, kin, trc, vertical, forward, threshold, min_dur, plates, belt, window, str(file))  # type: ignore[arg-type]
+
+    def read(self) -> Trial:
+        """The trial, read with the declared axes."""
+        kw: dict[str, object] = {}
+        if self.path.suffix.lower() in (".mot", ".sto"):
+            kw = {"kinematics_path": self.kinematics_path, "trc_path": self.trc_path}
+        return read_trial(self.path, vertical=self.vertical, forward=self.forward, **kw)
+
+    def load(self) -> list[Stance]:
+        """Read the trial and extract its stances (:func:`stances_from_trial`)."""
+        trial = self.read()
+        return stances_from_trial(
+            trial,
+            com=_resolve_com(trial, self.com),
+            threshold_n=self.threshold_n,
+            min_duration_s=self.min_duration_s,
+            plates=self.plates,  # type: ignore[arg-type]
+            belt_speed_m_per_s=self.belt_speed_m_per_s,
+            rate_window_s=self.rate_window_s,
+            **self.legs,  # type: ignore[arg-type]
+        )
+
+
+@dataclass(frozen=True)
+class _PendingForceCom:
+    """A :class:`ComFromForce` whose mass and/or position still need the trial."""
+
+    mass_kg: float | None
+    position_m: tuple[float, float, float] | None
+    position_from_markers: tuple[str, ...] | None
+    velocity_m_per_s: tuple[float, float, float]
+    periodic: bool
+    drift_cutoff_hz: float | None
+
+
+def _com_from_table(t: TomlTable) -> ComFromMarkers | ComFromForce | _PendingForceCom:
+    if t.has("markers"):
+        names = t.strs("markers")
+        weights = t.floats("weights", None) if t.has("weights") else None
+        cutoff = t.float("cutoff_hz", 10.0, gt=0)
+        t.done()
+        try:
+            return ComFromMarkers(names, weights, cutoff)
+        except InputError as err:
+            raise InputError(err.reason, file=t.file, field=t.path(err.field.split(".")[-1]), value=err.value) from None
+    if not t.has("mass_kg"):
+        raise t.error("markers", "give markers (COM from markers) or mass_kg (COM from the force)")
+    mass_raw = t.raw["mass_kg"]
+    mass = None if mass_raw == "estimate" else t.float("mass_kg", gt=0)
+    periodic = t.bool("periodic", False)
+    cutoff_raw = t.raw.get("drift_cutoff_hz", 0.5)
+    t.has("drift_cutoff_hz")
+    cutoff = None if cutoff_raw == "none" else t.float("drift_cutoff_hz", 0.5, gt=0)
+    vel = t.floats("velocity_m_per_s", (0.0, 0.0, 0.0), min_len=3)
+    if len(vel) != 3:
+        raise t.error("velocity_m_per_s", "must be 3 numbers (lab x, y, z)", list(vel))
+    if t.has("position_m") == t.has("position_from_markers"):
+        raise t.error("position_m", "give exactly one of position_m, position_from_markers")
+    pos = t.floats("position_m", None, min_len=3) if "position_m" in t.raw else None
+    if pos is not None and len(pos) != 3:
+        raise t.error("position_m", "must be 3 numbers (lab x, y, z)", list(pos))
+    from_markers = t.strs("position_from_markers") if "position_from_markers" in t.raw else None
+    t.done()
+    return _PendingForceCom(mass, pos, from_markers, vel, periodic, cutoff)  # type: ignore[arg-type]
+
+
+def _resolve_com(trial: Trial, com: ComFromMarkers | ComFromForce | _PendingForceCom) -> ComFromMarkers | ComFromForce:
+    if not isinstance(com, _PendingForceCom):
+        return com
+    mass = com.mass_kg if com.mass_kg is not None else estimate_mass_kg(trial)
+    pos = com.position_m
+    if pos is None:
+        c = com_trajectory(trial, ComFromMarkers(com.position_from_markers))  # type: ignore[arg-type]
+        pos = tuple(np.nanmean(c, axis=0)) if com.periodic else tuple(c[0])
+        if not np.all(np.isfinite(pos)):
+            raise InputError("the markers do not cover the first force sample; give position_m", file=trial.source, field="measured.com.position_from_markers")
+    return ComFromForce(mass, pos, com.velocity_m_per_s, com.periodic, com.drift_cutoff_hz)  # type: ignore[arg-type]

@@ -10,6 +10,7 @@ geometry for L, dL/dt and the leg-axis force.
 from __future__ import annotations
 
 import math
+import tomllib
 from pathlib import Path
 
 import ezc3d
@@ -24,6 +25,7 @@ from rspopt.measured import (
     ComFromMarkers,
     ForceData,
     MarkerData,
+    MeasuredSource,
     Trial,
     assign_legs,
     com_trajectory,
@@ -713,3 +715,63 @@ def test_bad_options():
         stances_from_trial(trial, com=ComFromMarkers(("C",)), leg_sequence=["left"], threshold_n=2000.0)
     with pytest.raises(InputError, match='"each" or "sum"'):
         detect_stances(trial.forces, plates="both")  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------------------------
+# The [measured] problem-file section
+# --------------------------------------------------------------------------------------------
+
+
+def _measured_section(tmp_path: Path, text: str) -> tuple[dict, Path]:
+    problem = tmp_path / "study.toml"
+    problem.write_text(text)
+    return tomllib.loads(text)["measured"], problem
+
+
+def test_measured_section_loads_stances(slip_c3d, slip_run, tmp_path):
+    path, _ = slip_c3d
+    section, problem = _measured_section(tmp_path, f"""
+[measured]
+path = "{path}"
+[measured.com]
+mass_kg = {slip_run["biped"].mass_kg}
+position_from_markers = ["LPelvis", "RPelvis"]
+velocity_m_per_s = [7.11, 0.0, 0.0]
+[measured.legs]
+foot_markers = {{ prosthetic = ["PFoot"], intact = ["IFoot"] }}
+""")
+    src = MeasuredSource.from_table(section, file=problem)
+    stances = src.load()
+    direct = stances_from_trial(
+        read_c3d(path),
+        com=ComFromForce(slip_run["biped"].mass_kg, (0.0, 1.0, 0.0), (7.11, 0.0, 0.0)),
+        foot_markers={"prosthetic": ["PFoot"], "intact": ["IFoot"]},
+    )
+    assert [s.leg for s in stances] == [s.leg for s in direct]
+    for a, b in zip(stances, direct):
+        np.testing.assert_allclose(a.force_n, b.force_n, atol=1e-6)
+
+
+def test_measured_section_errors_name_the_field(slip_c3d, tmp_path):
+    path, _ = slip_c3d
+    good = f"""
+[measured]
+path = "{path}"
+[measured.com]
+markers = ["LPelvis", "RPelvis"]
+[measured.legs]
+sequence = ["left", "right"]
+"""
+    cases = {
+        good.replace("[measured.com]", "treshold_n = 40\n[measured.com]"): "measured.treshold_n",
+        good.replace(str(path), str(tmp_path / "nope.c3d")): "measured.path",
+        good.replace('sequence = ["left", "right"]', 'sequence = ["left"]\nplates = {{ "1" = "left" }}'.replace("{{", "{").replace("}}", "}")): "measured.legs.plates",
+        good.replace('sequence = ["left", "right"]', 'sequence = ["left", "hind"]'): "measured.legs.sequence",
+        good.replace('markers = ["LPelvis", "RPelvis"]', "mass_kg = 70.0"): "measured.com.position_m",
+        good.replace('markers = ["LPelvis", "RPelvis"]', 'markers = ["LPelvis"]\nweights = [1.0, 2.0]'): "measured.com.weights",
+    }
+    for text, field in cases.items():
+        section, problem = _measured_section(tmp_path, text)
+        with pytest.raises(InputError) as e:
+            MeasuredSource.from_table(section, file=problem)
+        assert e.value.field == field and e.value.file == str(problem), text

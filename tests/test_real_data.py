@@ -16,6 +16,7 @@ stance counts, and a converged Eq. 1 fit with a force error like the paper's (~1
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,7 @@ from rspopt.identify import identify_legs
 from rspopt.measured import (
     ComFromForce,
     ComFromMarkers,
+    MeasuredSource,
     com_trajectory,
     estimate_mass_kg,
     read_c3d,
@@ -145,6 +147,30 @@ def test_fukuchi_identification_agrees_between_com_methods(fukuchi):
         assert fm.K_sd < 0.05 * fm.K  # 40+ stances pin K down
     # The two legs of an able-bodied runner are alike.
     assert fits_m["right"].K == pytest.approx(fits_m["left"].K, rel=0.1)
+
+
+def test_fukuchi_from_a_problem_file_section(fukuchi, tmp_path):
+    # The [measured] section a study would carry: COM from the force with the mass estimated
+    # from it, placed at the mean of the pelvis markers; the result is the explicit call's.
+    problem = tmp_path / "rbds001.toml"
+    problem.write_text(f"""
+[measured]
+path = "{FUKUCHI}"
+belt_speed_m_per_s = 3.5
+[measured.com]
+mass_kg = "estimate"
+periodic = true
+position_from_markers = {list(RBDS_PELVIS.names)}
+[measured.legs]
+foot_markers = {{ right = {list(RBDS_FEET["right"])}, left = {list(RBDS_FEET["left"])} }}
+""".replace("'", '"'))
+    src = MeasuredSource.from_table(tomllib.loads(problem.read_text())["measured"], file=problem)
+    stances = src.load()
+    mean_pelvis = np.nanmean(com_trajectory(fukuchi, RBDS_PELVIS), axis=0)
+    com = ComFromForce(estimate_mass_kg(fukuchi), tuple(mean_pelvis), periodic=True)
+    direct = stances_from_trial(fukuchi, com=com, foot_markers=RBDS_FEET, belt_speed_m_per_s=3.5)
+    assert len(stances) == len(direct) and [s.leg for s in stances] == [s.leg for s in direct]
+    np.testing.assert_allclose(stances[5].force_n, direct[5].force_n)
 
 
 def test_fukuchi_static_trial_has_no_force_samples():
