@@ -53,6 +53,7 @@ from .stance import Stance
 __all__ = [
     "SyntheticConfig",
     "SyntheticStanceTruth",
+    "SyntheticRecording",
     "SyntheticDataset",
     "synthetic_dataset",
     "truth_biped",
@@ -227,6 +228,34 @@ class SyntheticStanceTruth:
 
 
 @dataclass(frozen=True)
+class SyntheticRecording:
+    """The raw "lab" signals of one stance window, before any processing.
+
+    For feeding the synthetic data through another processing chain (e.g.
+    :mod:`rspopt.measured`) and comparing with the truth.
+
+    Attributes
+    ----------
+    t_com_s:
+        ``(n,)`` marker frame times on the trial's clock, s.
+    com_m:
+        ``(n, 2)`` measured COM (x forward, y up): truth + offset + noise, m.
+    t_force_s:
+        ``(k,)`` force-plate sample times, s (every ``force_rate / com_rate``-th is a frame time).
+    grf_n:
+        ``(k, 2)`` measured ground reaction force (forward, up), N; noise only in flight.
+    cop_x_m:
+        ``(k,)`` measured centre of pressure along x, m (on the ground, y = 0).
+    """
+
+    t_com_s: np.ndarray
+    com_m: np.ndarray
+    t_force_s: np.ndarray
+    grf_n: np.ndarray
+    cop_x_m: np.ndarray
+
+
+@dataclass(frozen=True)
 class SyntheticDataset:
     """Measured stances and their truth.
 
@@ -236,6 +265,8 @@ class SyntheticDataset:
         Measured stances, in the order of the simulated sprint (legs alternating).
     truth:
         One :class:`SyntheticStanceTruth` per stance, same order.
+    raw:
+        One :class:`SyntheticRecording` per stance, same order: the unprocessed signals.
     biped:
         The true athlete (legs L0, K, D, H0, theta0 and mass).
     config:
@@ -244,6 +275,7 @@ class SyntheticDataset:
 
     stances: tuple[Stance, ...]
     truth: tuple[SyntheticStanceTruth, ...]
+    raw: tuple[SyntheticRecording, ...]
     biped: Biped
     config: SyntheticConfig
 
@@ -425,7 +457,7 @@ def synthetic_dataset(config: SyntheticConfig | None = None, *, biped: Biped | N
     recorded = (cfg.skip_steps, cfg.skip_steps + 1)
     # Only as many steps as recorded: a finish line far beyond them.
     settings = SimulationSettings(finish_distance_m=1e4, max_steps=cfg.skip_steps + 2)
-    stances, truths = [], []
+    stances, truths, raws = [], [], []
     for trial in range(cfg.n_stances_per_leg):
         vx = cfg.speed_m_per_s + cfg.speed_sd_m_per_s * trial_rng.standard_normal()
         vy = cfg.touchdown_vy_m_per_s + cfg.touchdown_vy_sd_m_per_s * trial_rng.standard_normal()
@@ -441,14 +473,15 @@ def synthetic_dataset(config: SyntheticConfig | None = None, *, biped: Biped | N
                 value=f"speed {vx:.3f} m/s, vy {vy:.3f} m/s",
             )
         for i in recorded:
-            stance, truth = _record_stance(run.steps, i, trial, initial, biped, cfg, rng)
+            stance, truth, raw = _record_stance(run.steps, i, trial, initial, biped, cfg, rng)
             stances.append(stance)
             truths.append(truth)
-    return SyntheticDataset(tuple(stances), tuple(truths), biped, cfg)
+            raws.append(raw)
+    return SyntheticDataset(tuple(stances), tuple(truths), tuple(raws), biped, cfg)
 
 
 def _record_stance(steps, i: int, trial: int, initial: InitialState, biped: Biped, cfg: SyntheticConfig,
-                   rng: np.random.Generator) -> tuple[Stance, "SyntheticStanceTruth"]:
+                   rng: np.random.Generator) -> tuple[Stance, SyntheticStanceTruth, SyntheticRecording]:
     """Truth stance ``i`` of a simulated trial, measured and processed like a lab (module docstring)."""
     g = GRAVITY_M_PER_S2
     m = biped.mass_kg
@@ -504,7 +537,7 @@ def _record_stance(steps, i: int, trial: int, initial: InitialState, biped: Bipe
                           source + ":truth")
     truth = SyntheticStanceTruth(leg_name, K3, cop_x, s_td.copy(), s_lo, t_td, t_td + T, trial, initial, i,
                                  truth_stance)
-    return stance, truth
+    return stance, truth, SyntheticRecording(t_com, com_meas, t_force, grf_meas, cop_meas)
 
 
 def _longest_run(mask: np.ndarray) -> np.ndarray:

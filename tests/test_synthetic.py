@@ -191,3 +191,35 @@ def test_a_falling_athlete_gives_too_few_stances():
         synthetic_dataset(cfg, biped=b.with_blade(D=-3000.0))
     with pytest.raises(InputError, match="non-positive speed"):
         synthetic_dataset(SyntheticConfig(n_stances_per_leg=10, speed_m_per_s=0.01, speed_sd_m_per_s=1.0))
+
+
+def test_raw_recordings_through_the_measured_pipeline():
+    # The unprocessed signals through rspopt.measured's lab chain (Butterworth COM, moving COP,
+    # Savitzky-Golay dL/dt) must identify the same legs as this module's chain, on known truth.
+    from pathlib import Path
+
+    from rspopt.identify import identify_legs
+    from rspopt.measured import ComFromMarkers, ForceData, MarkerData, Trial, stances_from_trial
+
+    data = synthetic_dataset(SyntheticConfig(n_stances_per_leg=4, k3_over_k_per_m2=0.0, com_offset_m=(0.0, 0.0)))
+    lab = []
+    for tr, raw in zip(data.truth, data.raw):
+        n, k = raw.t_com_s.size, raw.t_force_s.size
+        per_frame = round(data.config.force_rate_hz / data.config.com_rate_hz)
+        np.testing.assert_allclose(raw.t_com_s, raw.t_force_s[::per_frame])  # one clock
+        markers = MarkerData(("COM",), data.config.com_rate_hz, np.column_stack([raw.com_m, np.zeros(n)])[:, None, :],
+                             start_s=float(raw.t_com_s[0]))
+        force = np.column_stack([raw.grf_n, np.zeros(k)])[:, None, :]
+        cop = np.column_stack([raw.cop_x_m, np.zeros(k), np.zeros(k)])[:, None, :]
+        plates = ForceData(("1",), data.config.force_rate_hz, force, cop, np.zeros_like(force), start_s=float(raw.t_force_s[0]))
+        trial = Trial(Path(f"synthetic_trial{tr.trial}_step{tr.step}"), markers, plates)
+        # 20 Hz: a sprint stance lasts ~85 ms; the 10 Hz default smooths it (K +2-4 %, measured).
+        lab += stances_from_trial(trial, com=ComFromMarkers(("COM",), cutoff_hz=20.0), leg_sequence=[tr.leg])
+    assert [s.leg for s in lab] == [s.leg for s in data.stances]
+    ours, theirs = identify_legs(data.stances, bootstrap=0), identify_legs(lab, bootstrap=0)
+    for leg in ours:
+        t = data.biped.leg(leg)
+        for fit in (ours[leg], theirs[leg]):
+            assert fit.K == pytest.approx(t.K, rel=0.02)
+            assert fit.L0 == pytest.approx(t.L0, abs=2e-3)
+            assert fit.D == pytest.approx(t.D, abs=8.0)
