@@ -25,9 +25,10 @@ ground reaction force supports the body). If the force then points down on avera
 stores the force *on the plate* and the reader negates it (:attr:`Trial.force_negated`). With
 ``forward="auto"`` the forward axis comes from the ground reaction force: running brakes in the
 first half of every stance and propels in the second, so the horizontal force averaged over the
-second half minus that over the first half points forward; summed over the stances, the nearest
-horizontal file axis is taken. This works on a treadmill, where markers do not progress; a
-trial without forces falls back to the mean marker velocity (overground only).
+second half minus that over the first half points forward; summed over the stances (contacts
+above 50 N for 50 ms or more), the nearest horizontal file axis is taken. This works on a
+treadmill, where markers do not progress; a trial without forces falls back to the mean marker
+velocity (overground only, > 0.5 m/s).
 
 From a trial to stances
 -----------------------
@@ -40,7 +41,9 @@ integration of the ground reaction force (:class:`ComFromForce`). Everything is 
 the force samples: markers are resampled to the force rate by cubic-spline interpolation
 (the force is the faster signal in every lab, and resampling it would smear touchdown).
 :func:`stances_from_trial` does all of it and returns one :class:`~rspopt.stance.Stance` per
-complete contact, in the sagittal plane (lab x, y).
+complete contact, in the sagittal plane (lab x, y). :func:`estimate_mass_kg` gives the body
+mass from the force when it is not stated. :class:`MeasuredSource` is the same as a validated
+``[measured]`` problem-file section.
 
 Example
 -------
