@@ -931,10 +931,13 @@ def identify_sections(data: RunData) -> list[Section]:
         rows = []
         for key, header, dec, scale in _PARAMS:
             est, true = _finite(fit.get(key)), _finite(_dig(truth, leg, key))
-            lo, hi = _finite(_dig(fit, "ci", key, 0)), _finite(_dig(fit, "ci", key, 1))
+            # Both layouts: nested ``sd: {K: ..}, ci: {K: [lo, hi]}`` and flat ``K_sd``, ``K_ci``.
+            sd = _dig(fit, "sd", key, default=fit.get(f"{key}_sd"))
+            ci = _dig(fit, "ci", key, default=fit.get(f"{key}_ci"))
+            lo, hi = _finite(_dig(ci, 0)), _finite(_dig(ci, 1))
             err = "-" if est is None or true is None or true == 0 else f"{100 * (est - true) / abs(true):+.1f}"
             inside = "-" if None in (lo, hi, true) else ("yes" if lo <= true <= hi else "no")
-            rows.append((header, fmt(est, dec, scale=scale), fmt(_dig(fit, "sd", key), dec + 1, scale=scale),
+            rows.append((header, fmt(est, dec, scale=scale), fmt(sd, dec + 1, scale=scale),
                          "-" if lo is None or hi is None else f"{fmt(lo, dec, scale=scale)} .. {fmt(hi, dec, scale=scale)}",
                          fmt(true, dec, scale=scale), err, inside))
             if inside == "no":
@@ -1018,7 +1021,8 @@ def _title(data: RunData) -> tuple[str, str]:
     meta = f"{s.get('kind', 'unknown')} study"
     if _finite(s.get("wall_time_s")) is not None:
         meta += f", solved in {float(s['wall_time_s']):.1f} s"
-    meta += f"; report by rspopt {__version__} from {data.run_dir.name}/ (nothing solved again)"
+    # The run's own name, not the folder's: the report may be built in the staging folder.
+    meta += f"; report by rspopt {__version__} from the run folder alone (problem.toml, summary.json, CSV, PNG)"
     return title, " ".join(sub + [f"({meta})"])
 
 
