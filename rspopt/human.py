@@ -17,10 +17,15 @@ free-floating base (``pin.JointModelFreeFlyer``).
 
 Conventions
 -----------
-Lab frame: ``x`` forward (direction of running), ``y`` to the left, ``z`` up, ground at z = 0.
-In the neutral pose (standing, arms hanging, palms facing the thighs) every body frame is
-parallel to the lab frame and sits at the body's proximal joint centre, so a marker offset is
-the marker's position relative to that joint centre in the neutral pose.
+Lab frame: rspopt's convention (see :mod:`rspopt.measured`): ``x`` forward (direction of
+running), ``y`` up, ``z`` lateral to the runner's right, ground at y = 0; gravity is -y.
+
+Model frame: the bones are described, and their body frames are oriented, with anatomical axes
+``x`` anterior, ``y`` to the left (medio-lateral), ``z`` up (longitudinal), in the neutral pose
+(standing, arms hanging, palms facing the thighs). Every body frame sits at the body's proximal
+joint centre and, in the neutral pose, is parallel to the model frame, so a marker offset is the
+marker's position relative to that joint centre. The neutral pelvis orientation in the lab is
+:data:`LAB_FROM_MODEL` (x -> x, z -> y, y -> -z), so model-frame values map to the lab by it.
 
 Ball joints are not native URDF. Each one is written as three revolute joints about the parent's
 ``y`` (flexion), then ``x`` (ab/adduction), then ``z`` (axial rotation) axes, through two
@@ -57,6 +62,7 @@ from .params import GRAVITY_M_PER_S2, Subject
 
 __all__ = [
     "BLADE_SEGMENTS",
+    "LAB_FROM_MODEL",
     "DE_LEVA_FEMALE",
     "DE_LEVA_MALE",
     "REFERENCE_HEIGHT_M",
@@ -79,6 +85,9 @@ Sex = Literal["male", "female"]
 
 BLADE_SEGMENTS = 6
 """Number of rigid segments that represent the blade (chosen so that the amputee has 23 bones)."""
+
+LAB_FROM_MODEL = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+"""Rotation from the model frame (x anterior, y left, z up) to the lab (x forward, y up, z right)."""
 
 
 @dataclass(frozen=True)
@@ -306,7 +315,7 @@ class Prosthesis:
 
 @dataclass(frozen=True, eq=False)
 class Bone:
-    """One rigid body of the model, described in the neutral pose (lab axes).
+    """One rigid body of the model, described in the neutral pose (model frame).
 
     Attributes
     ----------
@@ -320,13 +329,13 @@ class Bone:
     kind:
         ``"free"``, ``"spherical"`` or ``"revolute"`` (about y).
     origin_m:
-        Joint centre = body frame origin in the neutral pose, lab frame, m (3,).
+        Joint centre = body frame origin in the neutral pose, model frame, m (3,).
     mass_kg:
         Mass, kg.
     com_m:
-        Centre of mass in the neutral pose, lab frame, m (3,).
+        Centre of mass in the neutral pose, model frame, m (3,).
     inertia_kg_m2:
-        Inertia tensor about the centre of mass, lab (= body) axes, kg m^2 (3, 3).
+        Inertia tensor about the centre of mass, model (= body) axes, kg m^2 (3, 3).
     segment:
         What the bone stands for: a de Leva segment name, ``"foot_part"`` / ``"toes"`` (the de Leva
         foot split), ``"residual_thigh"``, or ``"prosthesis"``.
@@ -522,15 +531,16 @@ class HumanModel:
         base_position_m:
             Pelvis origin (mid-hip) in the lab frame, m; default its neutral position.
         base_rotation:
-            Pelvis orientation, 3x3 rotation matrix (lab from pelvis); default identity.
+            Pelvis orientation, 3x3 rotation matrix (lab from pelvis); default
+            :data:`LAB_FROM_MODEL` (upright, facing +x).
         angles_rad:
             ``{joint: (y, x, z)}`` for spherical joints, ``{joint: angle}`` for the knee; rad.
             Joints not named stay at zero.
         """
         q = pin.neutral(self.model)
-        q[:3] = self.bones[0].origin_m if base_position_m is None else np.asarray(base_position_m, float)
-        if base_rotation is not None:
-            q[3:7] = pin.Quaternion(np.asarray(base_rotation, float)).normalized().coeffs()
+        q[:3] = LAB_FROM_MODEL @ self.bones[0].origin_m if base_position_m is None else np.asarray(base_position_m, float)
+        rot = LAB_FROM_MODEL if base_rotation is None else np.asarray(base_rotation, float)
+        q[3:7] = pin.Quaternion(rot).normalized().coeffs()
         for joint, value in (angles_rad or {}).items():
             idx = self.q_index(joint)
             value = np.atleast_1d(np.asarray(value, dtype=float))
@@ -576,7 +586,7 @@ def _parallel(mass: float, d: np.ndarray) -> np.ndarray:
 
 
 def _plate_inertia(mass: float, tangent: np.ndarray, along: float, width: float, thick: float) -> np.ndarray:
-    """Thin plate (length ``along`` the tangent in the x-z plane, ``width`` along y), lab axes."""
+    """Thin plate (length ``along`` the tangent in the x-z plane, ``width`` along y), model axes."""
     t = tangent / np.linalg.norm(tangent)
     n = np.cross(t, [0.0, 1.0, 0.0])
     rot = np.column_stack([t, [0.0, 1.0, 0.0], n])
@@ -1046,12 +1056,12 @@ def human_urdf(
 def load_urdf(urdf: str) -> pin.Model:
     """Load URDF text (from :func:`human_urdf`) into Pinocchio with a free-flyer root."""
     model = pin.buildModelFromXML(urdf, pin.JointModelFreeFlyer())
-    model.gravity = pin.Motion(np.array([0.0, 0.0, -GRAVITY_M_PER_S2, 0.0, 0.0, 0.0]))
+    model.gravity = pin.Motion(np.array([0.0, -GRAVITY_M_PER_S2, 0.0, 0.0, 0.0, 0.0]))  # lab y is up
     return model
 
 
 def bones_from_model(human: HumanModel, model: pin.Model | None = None) -> dict[str, tuple[float, np.ndarray, np.ndarray]]:
-    """Read each bone's mass, neutral-pose CoM (lab) and inertia (lab axes) back from a Pinocchio model.
+    """Read each bone's mass, neutral-pose CoM and inertia (model frame) back from a Pinocchio model.
 
     This is the round trip of the URDF: applied to ``human.model`` (or a model loaded from the
     URDF written to disk) it must give back the :class:`Bone` values.
@@ -1065,6 +1075,8 @@ def bones_from_model(human: HumanModel, model: pin.Model | None = None) -> dict[
         inertia = model.inertias[jid]
         placement = data.oMi[jid]
         rot = placement.rotation
-        out[bone.name] = (inertia.mass, placement.act(inertia.lever), rot @ inertia.inertia @ rot.T)
+        back = LAB_FROM_MODEL.T  # the neutral pose is the model frame turned by LAB_FROM_MODEL
+        world_rot = back @ rot
+        out[bone.name] = (inertia.mass, back @ placement.act(inertia.lever), world_rot @ inertia.inertia @ world_rot.T)
     return out
 

@@ -301,9 +301,9 @@ def ground_wrench_from_motion(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The single ground wrench that makes a motion obey Newton-Euler for the whole body.
 
-    Force F = dp/dt - m g; the centre of pressure (on the plane z = ``ground_height_m``) and a
-    vertical free moment are chosen so that the moment about the COM equals the rate of change
-    of the centroidal angular momentum.
+    Force F = dp/dt - m g; the centre of pressure (on the floor, lab y = ``ground_height_m``)
+    and a vertical (lab y) free moment are chosen so that the moment about the COM equals the
+    rate of change of the centroidal angular momentum.
 
     Returns
     -------
@@ -316,7 +316,7 @@ def ground_wrench_from_motion(
     data = model.createData()
     n = len(q)
     force, cop, free = np.empty((n, 3)), np.full((n, 3), np.nan), np.full((n, 3), np.nan)
-    mg = human.total_mass_kg * np.array([0.0, 0.0, -GRAVITY_M_PER_S2])
+    mg = human.total_mass_kg * np.array([0.0, -GRAVITY_M_PER_S2, 0.0])
     for k in range(n):
         pin.computeCentroidalMomentumTimeVariation(model, data, q[k], v[k], a[k])
         c = data.com[0]
@@ -324,11 +324,12 @@ def ground_wrench_from_motion(
         f = dh.linear - mg
         m = dh.angular
         force[k] = f
-        if f[2] < min_vertical_force_n:
+        if f[1] < min_vertical_force_n:
             continue
-        rz = ground_height_m - c[2]
-        ry = (m[0] + rz * f[1]) / f[2]
-        rx = (rz * f[0] - m[1]) / f[2]
+        # r = COP - COM with r_y fixed by the floor: solve m = r x F + (0, tau, 0) for r_x, r_z, tau.
+        ry = ground_height_m - c[1]
+        rz = (ry * f[2] - m[0]) / f[1]
+        rx = (m[2] + ry * f[0]) / f[1]
         cop[k] = c + [rx, ry, rz]
-        free[k] = [0.0, 0.0, m[2] - (rx * f[1] - ry * f[0])]
+        free[k] = [0.0, m[1] - (rz * f[0] - rx * f[2]), 0.0]
     return force, cop, free

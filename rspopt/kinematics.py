@@ -21,7 +21,7 @@ from scipy.signal import butter, filtfilt
 from threadpoolctl import threadpool_limits
 
 from .errors import InputError, SolverFailure
-from .human import HumanModel
+from .human import LAB_FROM_MODEL, HumanModel
 
 __all__ = [
     "BodyTrajectory",
@@ -204,7 +204,7 @@ def _initial_guess(human: HumanModel, kin: MarkerKinematics, frame: np.ndarray) 
         ok = np.all(np.isfinite(frame), axis=1)
         rot, trans = np.eye(3), frame[ok].mean(0) - model_p[ok].mean(0)
     q[:3] = rot @ q[:3] + trans
-    q[3:7] = pin.Quaternion(rot).normalized().coeffs()
+    q[3:7] = pin.Quaternion(rot @ pin.Quaternion(q[3:7]).matrix()).normalized().coeffs()
     return q
 
 
@@ -522,7 +522,8 @@ def synthetic_motion(
 ) -> Motion:
     """A smooth whole-body motion with exact v and a, for tests, benchmarks and examples.
 
-    The pelvis moves forward at ``speed_m_per_s`` and bobs at twice the stride frequency; every
+    The pelvis moves forward (lab x) at ``speed_m_per_s``, bobs (lab y) at twice the stride
+    frequency and sways sideways (lab z); it rotates a little about the upright pose; every
     joint angle is a sum of two sinusoids (stride frequency and its second harmonic) with
     random phases and amplitudes up to ``amplitude_rad`` (seeded, reproducible). It is not a
     sprint: it is a motion whose derivatives are known exactly.
@@ -534,9 +535,9 @@ def synthetic_motion(
     n_ang = model.nq - 7
     amp = amplitude_rad * rng.uniform(0.2, 1.0, size=(2, n_ang))
     phase = rng.uniform(0, 2 * np.pi, size=(2, n_ang))
-    base_amp = np.array([0.02, 0.02, 0.01])
+    base_amp = np.array([0.02, 0.01, 0.02])  # forward, vertical, lateral, m
     rot_amp = np.array([0.05, 0.08, 0.10])
-    z0 = human.bones[0].origin_m[2]
+    height0 = human.bones[0].origin_m[2]
 
     def angles(tt: np.ndarray, d: int) -> np.ndarray:
         out = 0.0
@@ -546,12 +547,12 @@ def synthetic_motion(
         return out
 
     def base(tt: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
-        arg = np.column_stack([w * tt, w * tt + 1.0, 2 * w * tt])
-        s = w ** d * np.array([1, 1, 2 ** d]) * np.sin(arg + d * np.pi / 2)
+        arg = np.column_stack([w * tt, 2 * w * tt, w * tt + 1.0])
+        s = w ** d * np.array([1, 2 ** d, 1]) * np.sin(arg + d * np.pi / 2)
         pos = base_amp * s
         pos[:, 0] += speed_m_per_s * (tt if d == 0 else (1.0 if d == 1 else 0.0))
         if d == 0:
-            pos[:, 2] += z0
+            pos[:, 1] += height0
         phi = rot_amp * w ** d * np.sin(np.column_stack([w * tt + 0.3, w * tt + 2.0, w * tt]) + d * np.pi / 2)
         return pos, phi
 
@@ -571,7 +572,7 @@ def synthetic_motion(
     eps = 1e-5  # the derivative of Jexp3 by a central difference: O(eps^2) ~ 1e-10 relative
     omd = (omega(t + eps) - omega(t - eps)) / (2 * eps)
     for k in range(n):
-        rot = pin.exp3(phi[k])
+        rot = LAB_FROM_MODEL @ pin.exp3(phi[k])
         q[k, :3] = pos[k]
         q[k, 3:7] = pin.Quaternion(rot).coeffs()
         v[k, :3] = rot.T @ posd[k]

@@ -12,6 +12,7 @@ from rspopt.errors import InputError
 from rspopt.human import (
     DE_LEVA_FEMALE,
     DE_LEVA_MALE,
+    LAB_FROM_MODEL,
     BladeGeometry,
     Prosthesis,
     build_human,
@@ -147,7 +148,7 @@ def test_prosthetic_leg_reaches_the_ground_and_the_blade_is_c_shaped(amputee):
     pin.framesForwardKinematics(amputee.model, data, q)
     bottom = data.oMf[amputee.model.getFrameId("r_blade_bottom")].translation
     heel = data.oMf[amputee.model.getFrameId("l_heel")].translation
-    assert abs(bottom[2]) < 1e-6 and abs(heel[2]) < 1e-12
+    assert abs(bottom[1]) < 1e-6 and abs(heel[1]) < 1e-12  # lab y is up
     blade = amputee.prosthesis.blade
     s, xz = blade.centerline()
     # The arc length of the integrated curve is the stated one, and the tangent turns by more
@@ -180,7 +181,7 @@ def test_urdf_round_trips_through_pinocchio(which, request, tmp_path):
             np.testing.assert_allclose(inertia, bone.inertia_kg_m2, atol=1e-12)
     # Markers load as frames where the marker set puts them.
     origin = {b.name: b.origin_m for b in human.bones}
-    expected = np.array([origin[m.body] + m.offset_m for m in human.markers.markers])
+    expected = np.array([LAB_FROM_MODEL @ (origin[m.body] + m.offset_m) for m in human.markers.markers])
     np.testing.assert_allclose(marker_positions(human, human.neutral_configuration()), expected, atol=1e-12)
     assert human_urdf(human.bones, human.markers, human.sites, name=human.model.name) == human.urdf
 

@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from rspopt.errors import InputError
-from rspopt.human import build_human
+from rspopt.human import LAB_FROM_MODEL, build_human
 from rspopt.inverse_dynamics import ExternalWrench, contact_bodies, ground_wrench_from_motion, inverse_dynamics
 from rspopt.kinematics import Motion, body_trajectory, differentiate_motion, solve_ik, synthetic_motion
 from rspopt.params import GRAVITY_M_PER_S2, paper_subject
@@ -66,7 +66,7 @@ def test_rnea_residual_equals_the_rate_of_whole_body_momentum(amputee):
         lm, am = _momentum_by_bodies(amputee, minus.q[0], minus.v[0])
         dlin, dang = (lp - lm) / (2 * eps), (ap - am) / (2 * eps)
         result = inverse_dynamics(amputee, mid)
-        weight = np.array([0, 0, -amputee.total_mass_kg * GRAVITY_M_PER_S2])
+        weight = np.array([0, -amputee.total_mass_kg * GRAVITY_M_PER_S2, 0])  # lab y is up
         np.testing.assert_allclose(result.residual_force_n[0], dlin - weight, atol=1e-4 * np.abs(dlin).max() + 1e-6)
         np.testing.assert_allclose(result.residual_moment_n_m[0], dang, atol=1e-4 * np.abs(dang).max() + 1e-6)
         # Pinocchio's own centroidal dynamics say the same.
@@ -78,15 +78,15 @@ def test_rnea_residual_equals_the_rate_of_whole_body_momentum(amputee):
 
 def test_consistent_ground_wrench_leaves_no_residual(amputee, motion):
     force, cop, free = ground_wrench_from_motion(amputee, motion)
-    assert np.all(force[:, 2] > 0) and np.allclose(cop[:, 2], 0.0)
-    assert np.allclose(free[:, :2], 0.0)
+    assert np.all(force[:, 1] > 0) and np.allclose(cop[:, 1], 0.0)  # pushed up, COP on the floor
+    assert np.allclose(free[:, [0, 2]], 0.0)  # the free moment is about the vertical
     contact = ExternalWrench(force, cop, contact_bodies(amputee, "prosthetic"), free, label="blade")
     result = inverse_dynamics(amputee, motion, [contact])
     assert result.residual_force_pct_bw.max() < 1e-9
     assert np.abs(result.residual_moment_n_m).max() < 1e-8
     # Total external force = m (a_com + g): Newton for the whole body.
     traj = body_trajectory(amputee, motion.q, motion.v, motion.a)
-    np.testing.assert_allclose(force, traj.mass_kg * (traj.com_acceleration_m_per_s2 + [0, 0, GRAVITY_M_PER_S2]), atol=1e-8)
+    np.testing.assert_allclose(force, traj.mass_kg * (traj.com_acceleration_m_per_s2 + [0, GRAVITY_M_PER_S2, 0]), atol=1e-8)
     # The same load on the foot instead changes the joints, not the balance of the whole body.
     on_foot = inverse_dynamics(amputee, motion, [dataclasses.replace(contact, bodies=contact_bodies(amputee, "intact"))])
     assert on_foot.residual_force_pct_bw.max() < 1e-9
@@ -118,14 +118,15 @@ def test_blade_bending_moment_is_the_cantilever_moment_of_the_ground_force(amput
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
     point = data.oMf[model.getFrameId("r_blade_bottom")].translation
-    force = np.array([[-100.0, 20.0, 1800.0]])
+    force = np.array([[-100.0, 1800.0, -20.0]])  # lab: backwards, up, a little medial
     contact = ExternalWrench(force, point[None], contact_bodies(amputee, "prosthetic"))
     result = inverse_dynamics(weightless, still, [contact])
     assert result.contact_body["contact"][0] == amputee.sites["r_blade_bottom"][0]
     carrying = int(amputee.sites["r_blade_bottom"][0].split("_")[-1])
     for k, joint in enumerate(amputee.blade_joints):
         centre = data.oMi[amputee.wrench_joint_id(joint)].translation
-        expected = -np.cross(point - centre, force[0]) if k < carrying else np.zeros(3)
+        expected_lab = -np.cross(point - centre, force[0]) if k < carrying else np.zeros(3)
+        expected = LAB_FROM_MODEL.T @ expected_lab  # body frames are the model frame here
         np.testing.assert_allclose(result.joint_moment(joint)[0], expected, atol=1e-9)
         assert abs(result.blade_bending_moment_n_m[0, k] - expected[1]) < 1e-9
     # Loading the blade bends it (a mostly vertical force ahead of the attachment).
