@@ -96,6 +96,16 @@ def test_pyorerun_identification(pyorerun):
     fit = identify_legs(stances, bootstrap=0)["right"].require_success()
     assert 5e3 < fit.K < 3e4 and 0.9 < fit.L0 < 1.3
     assert fit.force_error_pct_mean < 15.0
+    # Overground: the COM from the force, started at the pelvis markers' position and velocity
+    # at the first sample (in flight), with the estimated mass, gives the same stiffness.
+    pelvis = com_trajectory(pyorerun, PYO_PELVIS)
+    t = pyorerun.forces.time_s
+    i = int(np.flatnonzero(np.isfinite(pelvis[:, 0]))[0])
+    v0 = (pelvis[i + 20] - pelvis[i]) / (t[i + 20] - t[i])
+    com = ComFromForce(estimate_mass_kg(pyorerun, com=PYO_PELVIS), tuple(pelvis[i] - v0 * (t[i] - t[0])), tuple(v0))
+    by_force = identify_legs(stances_from_trial(pyorerun, com=com, foot_markers=PYO_FEET), bootstrap=0)["right"]
+    assert by_force.require_success().K == pytest.approx(fit.K, rel=0.1)
+    assert by_force.L0 == pytest.approx(fit.L0, abs=0.05)
 
 
 # --------------------------------------------------------------------------------------------
