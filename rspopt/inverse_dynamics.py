@@ -36,6 +36,7 @@ __all__ = [
     "contact_bodies",
     "ground_wrench_from_motion",
     "inverse_dynamics",
+    "slip_contact",
 ]
 
 
@@ -114,6 +115,55 @@ class ExternalWrench:
         ok = np.all(np.isfinite(self.force_n), axis=1) & np.all(np.isfinite(self.point_m), axis=1)
         mag = np.linalg.norm(np.where(np.isfinite(self.force_n), self.force_n, 0.0), axis=1)
         return ok & (mag > self.threshold_n)
+
+
+def slip_contact(
+    human: HumanModel,
+    leg: str,
+    com_m: np.ndarray,
+    cop_m: np.ndarray,
+    force_n: np.ndarray,
+    *,
+    lateral_m: float | None = None,
+    label: str | None = None,
+) -> ExternalWrench:
+    """The SLIP's leg force as a contact wrench on the whole-body model (simulated trials).
+
+    The SLIP pushes along its leg: the force on the body is ``F (P_COP - P_COM) / L`` (the
+    paper's stance equations, F < 0 in compression), applied at the COP; no free moment.
+
+    Parameters
+    ----------
+    human:
+        The model.
+    leg:
+        Which leg is in stance (see :func:`contact_bodies`).
+    com_m, cop_m:
+        ``(n, 2)`` SLIP COM and COP in the sagittal plane (x forward, y up = lab x, y), m.
+    force_n:
+        ``(n,)`` signed leg force F of the SLIP, N; frames with F >= 0 or NaN carry no load
+        (flight, or the other leg's stance).
+    lateral_m:
+        Lab z of the COP, m; default the leg's hip joint centre's in the neutral pose.
+    label:
+        Name of the wrench (default ``"SLIP <leg>"``).
+    """
+    com, cop = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (com_m, cop_m))
+    f = np.asarray(force_n, dtype=float).reshape(-1)
+    if com.shape != (len(f), 2) or cop.shape != (len(f), 2):
+        raise InputError(f"COM and COP must be ({len(f)}, 2) like the force", field="slip.com_m", value=(com.shape, cop.shape))
+    bodies = contact_bodies(human, leg)
+    if lateral_m is None:
+        hip = next(b for b in human.bones if b.joint == f"{bodies[0][0]}_hip")
+        lateral_m = -float(hip.origin_m[1])  # model y (left) is lab -z
+    leg_vec = cop - com
+    length = np.linalg.norm(leg_vec, axis=1)
+    loaded = np.isfinite(f) & (f < 0) & (length > 0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        planar = np.where(loaded[:, None], f[:, None] * leg_vec / length[:, None], np.nan)
+    force = np.column_stack([planar, np.where(loaded, 0.0, np.nan)])
+    point = np.column_stack([cop, np.full(len(f), lateral_m)])
+    return ExternalWrench(force, point, bodies, None, label=label or f"SLIP {leg}")
 
 
 @dataclass(frozen=True)

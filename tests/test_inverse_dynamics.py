@@ -10,7 +10,7 @@ import pytest
 
 from rspopt.errors import InputError
 from rspopt.human import LAB_FROM_MODEL, build_human
-from rspopt.inverse_dynamics import ExternalWrench, contact_bodies, ground_wrench_from_motion, inverse_dynamics
+from rspopt.inverse_dynamics import ExternalWrench, contact_bodies, ground_wrench_from_motion, inverse_dynamics, slip_contact
 from rspopt.kinematics import Motion, body_trajectory, differentiate_motion, solve_ik, synthetic_motion
 from rspopt.params import GRAVITY_M_PER_S2, paper_subject
 
@@ -158,3 +158,18 @@ def test_bad_wrench_input_is_named(amputee, motion):
     with pytest.raises(InputError, match="able-bodied"):
         contact_bodies(able, "prosthetic")
     assert contact_bodies(able, "left") == ("l_foot", "l_toes")
+
+
+def test_slip_force_becomes_a_push_along_the_leg(amputee):
+    com = np.array([[0.0, 0.95], [0.1, 0.93], [0.2, 0.96]])
+    cop = np.array([[0.3, 0.0], [0.3, 0.0], [0.3, 0.0]])
+    force = np.array([-1500.0, -2000.0, 10.0])  # the last frame is in tension: lifted off
+    w = slip_contact(amputee, "prosthetic", com, cop, force)
+    assert w.bodies == contact_bodies(amputee, "prosthetic")
+    np.testing.assert_array_equal(w.active(), [True, True, False])
+    for k in range(2):
+        direction = np.append(com[k] - cop[k], 0.0)
+        direction /= np.linalg.norm(direction)
+        np.testing.assert_allclose(w.force_n[k], -force[k] * direction, atol=1e-9)  # pushes the COM away
+    assert w.point_m[0, 2] == pytest.approx(-amputee.bone("r_residual_thigh").origin_m[1])
+    assert w.point_m[0, 2] > 0  # the right leg is on lab +z
