@@ -605,6 +605,10 @@ def _value_table(title: str, value: Any) -> Table:
         inner: list[str] = []
         for v in value.values():
             inner += [k for k in v if k not in inner]
+        if len(inner) > 8 and len(inner) > len(value):
+            # Many fields of few items (a fit per leg): one row per field reads better than 30 columns.
+            rows = tuple((c,) + tuple(_summarise(v.get(c)) if c in v else "-" for v in value.values()) for c in inner)
+            return Table(("",) + tuple(str(k) for k in value), rows, caption=title)
         rows = tuple((str(k),) + tuple(_summarise(v.get(c)) if c in v else "-" for c in inner)
                      for k, v in value.items())
         return Table(("",) + tuple(inner), rows, caption=title)
@@ -906,9 +910,10 @@ _PARAMS = (("L0", "L0 (m)", 3, 1.0), ("K", "K (kN/m)", 2, 1e-3), ("D", "D (N s/m
 
 
 def _paper_force_error(leg: str) -> str:
+    """The paper's force-fit error to compare a leg with: its blade's when named, else the Sprinter's."""
     for key, (m, sd) in _PAPER_FORCE_ERROR_PCT.items():
         if key in leg.lower():
-            return f"{m} ± {sd}"
+            return f"{m} ± {sd} ({'Xtreme' if key == 'xtreme' else 'Sprinter 1E90'})"
     return "10.4 ± 6.5 (Sprinter 1E90)"
 
 
@@ -928,7 +933,7 @@ def identify_sections(data: RunData) -> list[Section]:
     param_blocks: list[Block] = []
     for leg, fit in legs.items():
         fit = fit if isinstance(fit, Mapping) else {}
-        rows = []
+        rows, outside = [], []
         for key, header, dec, scale in _PARAMS:
             est, true = _finite(fit.get(key)), _finite(_dig(truth, leg, key))
             # Both layouts: nested ``sd: {K: ..}, ci: {K: [lo, hi]}`` and flat ``K_sd``, ``K_ci``.
@@ -941,7 +946,10 @@ def identify_sections(data: RunData) -> list[Section]:
                          "-" if lo is None or hi is None else f"{fmt(lo, dec, scale=scale)} .. {fmt(hi, dec, scale=scale)}",
                          fmt(true, dec, scale=scale), err, inside))
             if inside == "no":
-                findings.append(f"{leg}: the true {key} lies outside the 95 % bootstrap interval.")
+                outside.append(key)
+        if outside:
+            findings.append(f"{leg}: the true {', '.join(outside)} {'lies' if len(outside) == 1 else 'lie'} outside "
+                            "the 95 % bootstrap interval (it spans the data's scatter, not a model mismatch).")
         param_blocks.append(Table(("parameter", "recovered", "bootstrap SD", "95 % CI", "true", "error (%)", "true in CI"),
                                   tuple(rows), caption=f"Leg '{leg}'"))
     if legs:
@@ -957,8 +965,8 @@ def identify_sections(data: RunData) -> list[Section]:
             findings.insert(0, f"{leg}: Ipopt did not converge ({st}); its parameters are not an identification.")
         m = _finite(fit.get("force_error_pct_mean"))
         if m is not None:
-            findings.append(f"{leg}: force-fit error {_pm(fit.get('force_error_pct_mean'), fit.get('force_error_pct_sd'))} % "
-                            f"(paper {_paper_force_error(leg)} %).")
+            findings.append(f"{leg}: force-fit error {_pm(fit.get('force_error_pct_mean'), fit.get('force_error_pct_sd'))} %; "
+                            f"paper: {_paper_force_error(leg).replace(' (', ' % (')}.")
     if fe_rows:
         sections.insert(0, Section("Findings", (Bullets(tuple(findings) or ("No leg was identified.",)),)))
         sections.append(Section("Force fit", (Table(
@@ -1042,7 +1050,7 @@ padding:.2em 0 .35em;color:#24292f}th,td{border:1px solid #d0d7de;padding:4px 9p
 th{background:#f3f5f7;text-align:center}td:first-child,th:first-child{text-align:left}
 tr:nth-child(even) td{background:#fafbfc}.note{font-size:.85em;color:#57606a;margin:-.6em 0 1em;max-width:900px}
 figure{margin:.8em 0 1.4em}figure img{max-width:100%;height:auto;border:1px solid #eaeef2}
-figcaption{font-size:.9em;color:#424a53;margin-top:.3em}details{margin:.6em 0}summary{cursor:pointer;font-weight:600}
+figcaption{font-size:.9em;color:#424a53;margin-top:.3em}details{margin:.6em 0;overflow-x:auto}summary{cursor:pointer;font-weight:600}
 pre{background:#f6f8fa;border:1px solid #d0d7de;padding:10px;overflow:auto;font-size:.85em}
 ul.findings li{margin:.25em 0}ul.findings{font-size:1.03em}
 .figs{display:grid;grid-template-columns:repeat(auto-fit,minmax(470px,1fr));gap:0 18px;align-items:start}

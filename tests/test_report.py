@@ -191,10 +191,10 @@ def _identify_run(tmp_path: Path, *, status: str = "Solve_Succeeded") -> Path:
                            "ci": {"L0": [1.045, 1.060], "K": [16200.0, 17400.0], "D": [5.8, 14.0]},
                            "force_error_pct_mean": 9.8, "force_error_pct_sd": 5.9, "status": "Solve_Succeeded",
                            "iterations": 14, "n_stances": 12},
-            # A leg with most keys missing must still render.
-            "intact": {"L0": 1.061, "K": None, "status": status},
+            # LegFit.as_dict's flat layout (L0_sd, L0_ci), with most keys missing, must still render.
+            "intact": {"L0": 1.061, "L0_sd": 0.0021, "L0_ci": [1.057, 1.066], "K": None, "status": status},
         },
-        "truth": {"prosthetic": {"L0": 1.05, "K": 16900.0, "D": 8.77}},
+        "truth": {"prosthetic": {"L0": 1.05, "K": 16900.0, "D": 8.77}, "intact": {"L0": 1.06}},
     }
     (run / "summary.json").write_text(json.dumps(summary))
     return run
@@ -208,6 +208,8 @@ def test_identify_report_compares_recovered_with_true_legs(tmp_path):
     assert "16.75" in text and "16.90" in text and "16.20 .. 17.40" in text   # K in kN/m: recovered, true, CI
     assert "-0.9" in text                                                  # (16750 - 16900) / 16900
     assert "9.8 ± 5.9" in text and "10.4 ± 6.5" in text
+    assert re.search(r"<td>L0 \(m\)</td><td>1.061</td><td>0.0021</td><td>1.057 .. 1.066</td><td>1.060</td>"
+                     r"<td>\+0.1</td><td>yes</td>", page)
     assert ">OK<" in _body_before_first_section(page)
 
 
