@@ -143,7 +143,8 @@ def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = _
         Identified L0 (m), K (N/m), D (N s/m), H0 (m), theta0 (rad), bootstrap SD and 95 % CI,
         per-stance force error (%) mean and SD, Ipopt status, closed-form cross-check.
     truth : {leg: {L0, K, D, H0, theta0}}
-        The legs the data were made from (before noise and model mismatch).
+        The legs the data were made from (before noise and model mismatch); H0 and theta0 are
+        the mean true touchdown state of the data.
     recovered_vs_true : {leg: {param: relative error}}
         (identified - true) / |true| for L0, K, D, H0, theta0.
     paper_force_error_pct : [mean, SD]
@@ -157,6 +158,9 @@ def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = _
     summary: dict = {"legs": {}, "truth": {}, "recovered_vs_true": {}, "messages": []}
     for leg, fit in fits.items():
         truth = study.biped.leg(leg).as_dict()
+        # The simulated gait lands at H0 only after a flight (lower when a liftoff ends below
+        # H0), so the truth of a measured touchdown is where the data really touched down.
+        truth["H0"], truth["theta0"] = data.realized_touchdown(leg)
         found = fit.as_dict()
         summary["legs"][leg] = found
         summary["truth"][leg] = truth
