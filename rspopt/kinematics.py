@@ -6,7 +6,9 @@
 * :func:`differentiate_motion`: q(t) -> smoothed q, v, a (zero-lag Butterworth, then central
   differences) in Pinocchio's conventions (free-flyer velocity in the pelvis frame).
 * :func:`body_trajectory`: q, v, a -> markers, COM position / velocity / acceleration and
-  centroidal momentum and its rate: what a digital-twin generator needs from a motion.
+  centroidal momentum and its rate: what a digital-twin generator needs from a motion;
+  :func:`align_com` moves a motion's pelvis so that its COM follows a prescribed (SLIP) path.
+* :func:`synthetic_motion`: a smooth whole-body motion with exact derivatives (tests, benchmarks).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from .human import LAB_FROM_MODEL, HumanModel
 
 __all__ = [
     "BodyTrajectory",
+    "align_com",
     "IKResult",
     "IKSettings",
     "Motion",
@@ -581,3 +584,48 @@ def synthetic_motion(
         a[k, 3:6] = omd[k]
     q[:, 7:], v[:, 6:], a[:, 6:] = angles(t, 0), angles(t, 1), angles(t, 2)
     return Motion(t, q, v, a)
+
+
+def align_com(
+    human: HumanModel,
+    motion: Motion,
+    com_m: np.ndarray,
+    com_velocity_m_per_s: np.ndarray,
+    com_acceleration_m_per_s2: np.ndarray,
+) -> Motion:
+    """The same motion with the pelvis translated so that the COM follows a prescribed path.
+
+    Translating the whole body by d moves its COM by exactly d, so the correction is exact in
+    one step: the pelvis position, velocity and acceleration are shifted by the COM's errors.
+    A digital-twin generator uses it to make a whole-body motion carry the SLIP's COM (then
+    the consistent ground force, :func:`rspopt.inverse_dynamics.ground_wrench_from_motion`, is
+    m (a_com + g): zero in flight if the prescribed COM is ballistic there).
+
+    Parameters
+    ----------
+    human:
+        The model.
+    motion:
+        Joint angles, pelvis orientation and their derivatives (the pelvis position is replaced).
+    com_m, com_velocity_m_per_s, com_acceleration_m_per_s2:
+        ``(n, 3)`` prescribed COM position, velocity and acceleration, lab frame.
+    """
+    model = human.model
+    targets = [np.atleast_2d(np.asarray(x, dtype=float)) for x in (com_m, com_velocity_m_per_s, com_acceleration_m_per_s2)]
+    n = len(motion.q)
+    if any(t.shape != (n, 3) for t in targets):
+        raise InputError(f"COM position, velocity and acceleration must each be ({n}, 3)", field="com_m")
+    data = model.createData()
+    q, v, a = motion.q.copy(), motion.v.copy(), motion.a.copy()
+    for k in range(n):
+        pin.centerOfMass(model, data, q[k], v[k], a[k])
+        dp = targets[0][k] - data.com[0]
+        dv = targets[1][k] - data.vcom[0]
+        da = targets[2][k] - data.acom[0]
+        rot = pin.Quaternion(q[k, 3:7]).matrix()
+        omega = v[k, 3:6]
+        q[k, :3] += dp
+        # Free-flyer: v_lin = R^T p_dot and a_lin = R^T p_ddot - omega x v_lin (pelvis frame).
+        v[k, :3] += rot.T @ dv
+        a[k, :3] += rot.T @ da - np.cross(omega, rot.T @ dv)
+    return Motion(motion.t_s, q, v, a)

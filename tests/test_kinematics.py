@@ -10,6 +10,7 @@ from rspopt.errors import InputError, SolverFailure
 from rspopt.human import build_human, marker_positions
 from rspopt.kinematics import (
     IKSettings,
+    align_com,
     MarkerKinematics,
     body_trajectory,
     differentiate_motion,
@@ -124,3 +125,41 @@ def test_body_trajectory_is_consistent_with_its_own_derivatives(amputee, motion,
     np.testing.assert_allclose(trajectory.centroidal_momentum_rate[:, :3], trajectory.mass_kg * trajectory.com_acceleration_m_per_s2, atol=1e-8)
     np.testing.assert_allclose(trajectory.marker_positions_m[5], marker_positions(amputee, motion.q[5]), atol=1e-12)
     assert abs(trajectory.mass_kg - 66.5) < 1e-9
+
+
+def test_align_com_puts_the_com_exactly_on_a_prescribed_path(amputee, motion):
+    t = motion.t_s
+    # A ballistic flight path: constant forward speed, parabola in lab y.
+    com = np.column_stack([7.0 * t, 1.0 + 0.5 * t - 0.5 * 9.81 * t**2, 0.01 + 0 * t])
+    vel = np.column_stack([7.0 + 0 * t, 0.5 - 9.81 * t, 0 * t])
+    acc = np.column_stack([0 * t, -9.81 + 0 * t, 0 * t])
+    moved = align_com(amputee, motion, com, vel, acc)
+    traj = body_trajectory(amputee, moved.q, moved.v, moved.a)
+    np.testing.assert_allclose(traj.com_m, com, atol=1e-12)
+    np.testing.assert_allclose(traj.com_velocity_m_per_s, vel, atol=1e-10)
+    np.testing.assert_allclose(traj.com_acceleration_m_per_s2, acc, atol=1e-9)
+    np.testing.assert_allclose(moved.q[:, 7:], motion.q[:, 7:])  # the joints are untouched
+
+
+def test_ik_on_the_able_bodied_model():
+    able = build_human(paper_subject(able_bodied=True))
+    m = synthetic_motion(able, np.arange(8) * DT, speed_m_per_s=5.0, amplitude_rad=0.15, seed=4)
+    markers = body_trajectory(able, m.q, m.v, m.a).marker_positions_m
+    result = solve_ik(able, markers).require_success()
+    err = np.array([pin.difference(able.model, a, b) for a, b in zip(result.q, m.q)])
+    assert np.abs(err).max() < 1e-7
+
+
+def test_a_real_c3d_with_another_marker_set_names_what_is_missing(amputee):
+    from pathlib import Path
+
+    from rspopt.measured import read_c3d
+
+    path = Path(__file__).resolve().parents[2] / "shared" / "data" / "pyorerun-running" / "Running_0002.c3d"
+    if not path.exists():
+        pytest.skip(f"shared running data not found at {path}")
+    trial = read_c3d(path)
+    markers = trial.require_markers()
+    with pytest.raises(InputError, match="missing from the data") as err:
+        solve_ik(amputee, markers.positions_m[:2], labels=markers.labels, source=str(path))
+    assert "Running_0002.c3d" in str(err.value) and "RTRAG" in str(err.value)
