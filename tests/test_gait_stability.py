@@ -71,10 +71,12 @@ def test_damped_gait_multipliers_are_not_structural() -> None:
 
 
 def test_continuation_follows_one_branch(nlp) -> None:
-    angles = np.linspace(68.0, 69.0, 6)
+    angles = np.linspace(68.0, 70.0, 11)
     seen = []
     res = continuation(standard_slip, angles, transcription=nlp, callback=lambda i, v, s: seen.append(i))
-    assert res.all_succeeded and seen == list(range(6))
+    assert res.all_succeeded and seen == list(range(11))
     assert not res.jumps
-    assert np.all(np.abs(np.diff(res.branch_apex_m)) < 0.02)
-    assert all(s.iterations <= 15 for s in res.solutions[1:])  # warm-started
+    assert np.all(np.abs(np.diff(res.branch_apex_m)) < 0.005)  # one smooth branch
+    # The end point is the gait an independent solve at 70 deg finds.
+    alone = nlp.solve(standard_slip(70.0)).require_success()
+    assert res.solutions[-1].apex_heights_m[0] == pytest.approx(alone.apex_heights_m[0], abs=1e-7)

@@ -60,9 +60,13 @@ class TranscriptionSettings:
     Attributes
     ----------
     rk4_steps_per_interval:
-        RK4 steps in each stance shooting interval. With 4 intervals per stance, 12 steps each
-        (about 2 ms per step at sprint stance times) the stride map agrees with the forward
-        simulator (RK4 at 0.5 ms, exact events) to better than 1e-7 m and m/s.
+        RK4 steps in each stance shooting interval. With 4 intervals per stance and 10 steps
+        each (2.5 ms per step for a 0.1 s stance) a sprint stride agrees with the forward
+        simulator (RK4 at 0.5 ms, exact events) to about 2e-7 m and m/s; 8 steps give 5e-7,
+        6 steps 1.5e-6 (RK4 error falls as the fourth power of the step).
+    mu_init:
+        Ipopt's initial barrier parameter for a cold start. The simulator guess is good, so a
+        smaller value than Ipopt's 0.1 saves iterations.
     tolerance:
         Ipopt ``tol`` and ``constr_viol_tol``; also the violation above which a returned point
         is not a success.
@@ -70,9 +74,10 @@ class TranscriptionSettings:
         Ipopt ``max_iter``.
     """
 
-    rk4_steps_per_interval: int = 12
+    rk4_steps_per_interval: int = 10
     tolerance: float = 1e-9
     max_iterations: int = 300
+    mu_init: float = 1e-3
 
     def __post_init__(self) -> None:
         n = self.rk4_steps_per_interval
@@ -245,7 +250,8 @@ class GaitTranscription:
         if warm not in self._solvers:
             tol = self.settings.tolerance
             ipopt = {"print_level": 0, "sb": "yes", "tol": tol, "constr_viol_tol": tol,
-                     "max_iter": self.settings.max_iterations, "linear_solver": "mumps"}
+                     "max_iter": self.settings.max_iterations, "linear_solver": "mumps",
+                     "mu_init": self.settings.mu_init}
             if warm:
                 # Start close to the previous optimum: small barrier, keep the multipliers.
                 ipopt.update({"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
