@@ -27,11 +27,10 @@ import time
 import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
-from threadpoolctl import threadpool_limits
 
 from rspopt.human import build_human
 from rspopt.inverse_dynamics import ExternalWrench, contact_bodies, ground_wrench_from_motion, inverse_dynamics
-from rspopt.kinematics import MarkerKinematics, body_trajectory, differentiate_motion, solve_ik, synthetic_motion
+from rspopt.kinematics import MarkerKinematics, body_trajectory, differentiate_motion, solve_ik, synthetic_motion, threadpool_limits
 from rspopt.params import paper_subject
 
 

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
 from typing import Sequence
@@ -20,7 +21,12 @@ from typing import Sequence
 import numpy as np
 import pinocchio as pin
 from scipy.signal import butter, filtfilt
-from threadpoolctl import threadpool_limits
+
+try:  # threadpoolctl is a requested dependency; without it IK still runs, slower under load
+    from threadpoolctl import threadpool_limits
+except ImportError:  # pragma: no cover - depends on the environment
+    def threadpool_limits(limits: int, user_api: str) -> contextlib.AbstractContextManager:
+        return contextlib.nullcontext()
 
 from .errors import InputError, SolverFailure
 from .human import LAB_FROM_MODEL, HumanModel
