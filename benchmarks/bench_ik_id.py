@@ -108,6 +108,10 @@ def main() -> None:
     print(f"differentiate : {n / diff_s:8.1f} frames/s")
     print(f"rspopt ID     : {id_fps:8.1f} frames/s  residual {np.median(result.residual_force_pct_bw[inner]):.2f} % BW median, "
           f"{result.residual_force_pct_bw[inner].max():.2f} % BW max (1 mm noise, 20 Hz filter, 100 ms trimmed each end)")
+    clean = solve_ik(human, traj.marker_positions_m)
+    clean_id = inverse_dynamics(human, differentiate_motion(human, clean.q, dt, cutoff_hz=None), [contact])
+    print(f"without noise : residual {np.median(clean_id.residual_force_pct_bw[2:-2]):.3f} % BW median, "
+          f"{clean_id.residual_force_pct_bw[2:-2].max():.3f} % BW max (no filter; IK rms {clean.rms_mm.max():.1e} mm)")
     for name, fps in results.items():
         print(f"ratio rspopt IK / {name.strip()}: {ik_fps / fps:6.1f}x")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
