@@ -81,6 +81,9 @@ _CONVERGED = {"solve_succeeded", "success", "succeeded", "converged", "optimal",
 #: Keys under which summaries carry a solver's status string.
 _STATUS_KEYS = ("return_status", "solver_status", "status")
 
+#: Figure files a report shows, by suffix: their MIME type for the HTML data URI.
+_IMAGE_TYPES = {".png": "image/png", ".gif": "image/gif"}
+
 #: The paper's force-fit errors of Eq. 1 (mean, SD in %), per blade.
 _PAPER_FORCE_ERROR_PCT = {"sprinter_1e90": (10.4, 6.5), "xtreme": (18.3, 14.0)}
 
@@ -128,7 +131,7 @@ class Table:
 
 @dataclass(frozen=True)
 class Figure:
-    """A PNG of the run folder, by path relative to the folder, with its caption."""
+    """A PNG or GIF of the run folder, by path relative to the folder, with its caption."""
 
     path: str
     caption: str
@@ -204,7 +207,7 @@ class RunData:
     problem:
         ``problem.toml`` parsed (empty dict when absent).
     figures:
-        Paths of all PNG files relative to ``run_dir``, sorted.
+        Paths of all PNG and GIF files relative to ``run_dir``, sorted (hidden folders skipped).
     """
 
     run_dir: Path
@@ -230,7 +233,7 @@ class RunData:
         return cols
 
     def has_figure(self, name: str) -> bool:
-        """Whether the folder holds the PNG ``name``."""
+        """Whether the folder holds the figure ``name`` (path relative to the folder)."""
         return name in self.figures
 
 
@@ -362,8 +365,9 @@ def load_run(run_dir: str | Path) -> RunData:
             problem = tomllib.loads(problem_text)
         except tomllib.TOMLDecodeError as err:
             raise InputError(f"problem.toml is not valid TOML ({err})", file=tp) from None
-    figures = tuple(sorted(str(f.relative_to(run_dir).as_posix()) for f in run_dir.rglob("*.png")
-                           if not any(part.startswith(".") for part in f.relative_to(run_dir).parts)))
+    figures = tuple(sorted(f.relative_to(run_dir).as_posix() for f in run_dir.rglob("*")
+                           if f.suffix.lower() in _IMAGE_TYPES and f.is_file()
+                           and not any(part.startswith(".") for part in f.relative_to(run_dir).parts)))
     return RunData(run_dir=run_dir, summary=summary, problem_text=problem_text, problem=problem, figures=figures)
 
 
@@ -838,6 +842,11 @@ def forward_sections(data: RunData) -> list[Section]:
             blocks.append(Figure(name, cap))
     sections.append(Section("100 m times", tuple(blocks)))
 
+    gifs = [Figure(f"exports/{b['name']}.gif", f"The simulated sprint with the {_label(b)}: COM, contact point and leg "
+                   "(the first seconds, in real time).") for b in blades if data.has_figure(f"exports/{b['name']}.gif")]
+    if gifs:
+        sections.append(Section("Animations", tuple(gifs)))
+
     scan = s.get("stiffness_scan") or {}
     if scan:
         scales = []
@@ -1000,6 +1009,34 @@ def _caption_from_name(path: str) -> str:
     return stem.replace("_", " ").strip().capitalize() + "."
 
 
+#: What the files of a run folder hold, by glob pattern (first match wins).
+_FILE_ROLES = (
+    ("trajectories/*.csv", "COM path, leg force and contact point per simulator sample"),
+    ("trajectories/*.npz", "the same trajectory as NPZ arrays"),
+    ("steps/*.csv", "one row per stance: touchdown and liftoff states, peak force, compression"),
+    ("grid.npz", "the K x D sprint-time map as arrays"),
+    ("exports/*.c3d", "C3D: markers COM and COP (mm), leg forces as analog channels (N)"),
+    ("exports/*.trc", "OpenSim TRC: markers COM and COP (mm)"),
+    ("exports/*.mot", "OpenSim MOT: ground reactions per leg (ground_force_v*, _p*, ground_torque_*)"),
+    ("*.gif", "stick-figure animation"),
+    ("*.png", "figure (shown above)"),
+    ("*.log", "solver log"),
+    ("problem.toml", "the problem as solved"),
+    ("summary.json", "every number of this report, machine-readable"),
+)
+
+
+def _files_table(data: RunData) -> Table:
+    rows = []
+    for f in sorted(data.run_dir.rglob("*")):
+        rel = f.relative_to(data.run_dir)
+        if not f.is_file() or rel.name.startswith("report.") or any(p.startswith(".") for p in rel.parts):
+            continue
+        role = next((r for pat, r in _FILE_ROLES if rel.match(pat)), "")
+        rows.append((rel.as_posix(), f"{f.stat().st_size / 1024:,.0f} kB", role))
+    return Table(("file", "size", "what it holds"), tuple(rows))
+
+
 def report_sections(data: RunData) -> list[Section]:
     """All sections of a report after the banner: the kind's renderer, figures no renderer placed,
     the problem as solved and the full summary (both collapsed)."""
@@ -1013,6 +1050,7 @@ def report_sections(data: RunData) -> list[Section]:
     tail: list[Block] = []
     if data.problem_text:
         tail.append(Details("problem.toml (the problem as solved, all defaults filled in)", (Code(data.problem_text, "toml"),)))
+    tail.append(Details("Files in the run folder", (_files_table(data),)))
     if renderer:
         full = generic_sections(data)
         if full:
@@ -1047,7 +1085,7 @@ border-bottom:2px solid #e3e7ec}.sub{color:#57606a;margin:0 0 1em}
 .failed{background:#ffebe9;border-color:#cf222e;color:#82071e}
 table{border-collapse:collapse;margin:.4em 0 1em;font-size:.93em}caption{text-align:left;font-weight:600;
 padding:.2em 0 .35em;color:#24292f}th,td{border:1px solid #d0d7de;padding:4px 9px;text-align:right;vertical-align:top}
-th{background:#f3f5f7;text-align:center}td:first-child,th:first-child{text-align:left}
+th{background:#f3f5f7;text-align:center}td.t,th:first-child{text-align:left}
 tr:nth-child(even) td{background:#fafbfc}.note{font-size:.85em;color:#57606a;margin:-.6em 0 1em;max-width:900px}
 figure{margin:.8em 0 1.4em}figure img{max-width:100%;height:auto;border:1px solid #eaeef2}
 figcaption{font-size:.9em;color:#424a53;margin-top:.3em}details{margin:.6em 0;overflow-x:auto}summary{cursor:pointer;font-weight:600}
@@ -1057,10 +1095,25 @@ ul.findings li{margin:.25em 0}ul.findings{font-size:1.03em}
 """
 
 
-def _png_size(data: bytes) -> tuple[int, int] | None:
+def _image_size(data: bytes) -> tuple[int, int] | None:
+    """Pixel size from a PNG or GIF header, so the page does not reflow while images decode."""
     if data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR":
         return struct.unpack(">II", data[16:24])
+    if data[:6] in (b"GIF87a", b"GIF89a"):
+        return struct.unpack("<HH", data[6:10])
     return None
+
+
+_NUMBER = re.compile(r"^[-+]?[\d,]*\.?\d+(e[-+]?\d+)?( ± [\d,.]+)?( \(.*\))?$|^-$|^fell$")
+
+
+def _numeric_columns(t: Table) -> list[bool]:
+    """Columns whose cells read as numbers (right-aligned); the first column is always a label."""
+    out = [False]
+    for j in range(1, len(t.columns)):
+        cells = [r[j] for r in t.rows if j < len(r) and r[j] not in ("-", "")]
+        out.append(bool(cells) and sum(bool(_NUMBER.match(c)) for c in cells) >= 0.5 * len(cells))
+    return out
 
 
 def _html_block(b: Block, run_dir: Path, counter: list[int]) -> str:
@@ -1071,16 +1124,19 @@ def _html_block(b: Block, run_dir: Path, counter: list[int]) -> str:
         return '<ul class="findings">' + "".join(f"<li>{e(i)}</li>" for i in b.items) + "</ul>"
     if isinstance(b, Table):
         cap = f"<caption>{e(b.caption)}</caption>" if b.caption else ""
+        num = _numeric_columns(b)
         head = "<tr>" + "".join(f"<th>{e(c)}</th>" for c in b.columns) + "</tr>"
-        body = "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in b.rows)
+        body = "".join("<tr>" + "".join(f"<td>{e(c)}</td>" if j < len(num) and num[j] else f'<td class="t">{e(c)}</td>'
+                                        for j, c in enumerate(r)) + "</tr>" for r in b.rows)
         note = f'<p class="note">{e(b.note)}</p>' if b.note else ""
         return f"<table>{cap}<thead>{head}</thead><tbody>{body}</tbody></table>{note}"
     if isinstance(b, Figure):
         counter[0] += 1
         raw = (run_dir / b.path).read_bytes()
-        size = _png_size(raw)
+        size = _image_size(raw)
         wh = f' width="{size[0]}" height="{size[1]}"' if size else ""
-        src = "data:image/png;base64," + base64.b64encode(raw).decode("ascii")
+        mime = _IMAGE_TYPES.get(Path(b.path).suffix.lower(), "image/png")
+        src = f"data:{mime};base64," + base64.b64encode(raw).decode("ascii")
         return (f'<figure><img src="{src}" alt="{e(b.caption)}"{wh}>'
                 f"<figcaption><b>Figure {counter[0]}.</b> {e(b.caption)} <code>{e(b.path)}</code></figcaption></figure>")
     if isinstance(b, Code):
@@ -1133,7 +1189,7 @@ def _md_block(b: Block, counter: list[int]) -> str:
     if isinstance(b, Table):
         lines = [f"**{b.caption}**", ""] if b.caption else []
         lines.append("| " + " | ".join(_md_cell(c) or " " for c in b.columns) + " |")
-        lines.append("|" + "|".join(":---" if i == 0 else "---:" for i in range(len(b.columns))) + "|")
+        lines.append("|" + "|".join("---:" if n else ":---" for n in _numeric_columns(b)) + "|")
         lines += ["| " + " | ".join(_md_cell(c) for c in r) + " |" for r in b.rows]
         if b.note:
             lines += ["", f"<sub>{b.note}</sub>"]

@@ -15,6 +15,7 @@ import re
 import shutil
 import struct
 import subprocess
+from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +54,36 @@ def _visible_text(page: str) -> str:
     page = re.sub(r'src="data:[^"]*"', "", page)
     page = re.sub(r"<style>.*?</style>", "", page, flags=re.S)
     return re.sub(r"<[^>]+>", " ", page)
+
+
+class _Cells(HTMLParser):
+    """Rows of cell texts of every table body row in a page."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[list[str]] = []
+        self._cell: list[str] | None = None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "tr":
+            self.rows.append([])
+        elif tag in ("td", "th"):
+            self._cell = []
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th") and self._cell is not None:
+            self.rows[-1].append("".join(self._cell).strip())
+            self._cell = None
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell.append(data)
+
+
+def _rows(page: str) -> list[list[str]]:
+    parser = _Cells()
+    parser.feed(page)
+    return parser.rows
 
 
 def _body_before_first_section(page: str) -> str:
@@ -176,7 +207,7 @@ def test_a_blade_that_fell_reads_fell_not_a_number(forward_run, tmp_path):
     page = rp.build_report(run, formats=("html",)).html.read_text()
     text = _visible_text(page)
     assert not LEAK.search(text)
-    assert re.search(r"Xtreme</td>(<td>[^<]*</td>){2}<td>fell</td>", page)
+    assert ["Xtreme", "20.4", "92.30", "fell"] == next(r for r in _rows(page) if r and r[0] == "Xtreme")[:4]
     assert "Xtreme did not finish: fell." in text
     assert 'class="banner warning"' in _body_before_first_section(page)
 
@@ -208,8 +239,7 @@ def test_identify_report_compares_recovered_with_true_legs(tmp_path):
     assert "16.75" in text and "16.90" in text and "16.20 .. 17.40" in text   # K in kN/m: recovered, true, CI
     assert "-0.9" in text                                                  # (16750 - 16900) / 16900
     assert "9.8 ± 5.9" in text and "10.4 ± 6.5" in text
-    assert re.search(r"<td>L0 \(m\)</td><td>1.061</td><td>0.0021</td><td>1.057 .. 1.066</td><td>1.060</td>"
-                     r"<td>\+0.1</td><td>yes</td>", page)
+    assert ["L0 (m)", "1.061", "0.0021", "1.057 .. 1.066", "1.060", "+0.1", "yes"] in _rows(page)
     assert ">OK<" in _body_before_first_section(page)
 
 
@@ -256,7 +286,7 @@ def test_unknown_kind_renders_everything_sensibly(tmp_path):
     for shown in ("8.123", "41", "14,200", "2,010", "50 values, 0 .. 1", "2 x 2 values, 1 .. 3, 1 missing",
                   "Solve_Succeeded", "codesign_demo"):
         assert shown in text, shown
-    assert re.search(r"<td>optimised</td><td>14.2</td><td>8.120</td>", page)  # the comparison contract
+    assert ["optimised", "14.2", "8.120"] in _rows(page)  # the comparison contract
 
 
 def test_figures_that_no_renderer_placed_still_appear(forward_run, tmp_path):
@@ -265,6 +295,19 @@ def test_figures_that_no_renderer_placed_still_appear(forward_run, tmp_path):
     shutil.copy(run / "com_paths.png", run / "figs" / "fig7_hip_torque.png")
     md = rp.build_report(run, formats=("md",)).markdown.read_text()
     assert "![Fig. 7: hip torque.](figs/fig7_hip_torque.png)" in md
+
+
+def test_an_exported_animation_is_embedded_as_gif(forward_run, tmp_path):
+    from PIL import Image
+
+    run = _copy_run(forward_run, tmp_path / "gif")
+    (run / "exports").mkdir()
+    frames = [Image.new("L", (40, 20), c) for c in (0, 128, 255)]
+    frames[0].save(run / "exports" / "xtreme.gif", save_all=True, append_images=frames[1:], duration=50)
+    page = rp.build_report(run, formats=("html",)).html.read_text()
+    gif = re.findall(r'src="data:image/gif;base64,([^"]+)" alt="([^"]+)" width="40" height="20"', page)
+    assert len(gif) == 1 and base64.b64decode(gif[0][0]) == (run / "exports" / "xtreme.gif").read_bytes()
+    assert "Xtreme" in gif[0][1] and page.index("<h2>Animations</h2>") < page.index("data:image/gif")
 
 
 def test_bad_input_names_the_folder_and_field(tmp_path):
