@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,7 +16,7 @@ from rspopt.gait.sprint import (
     solve_sprint_codesign,
 )
 from rspopt.params import Biped, table1_recording
-from rspopt.simulate import InitialState, simulate_sprint
+from rspopt.simulate import InitialState, simulate_sprint, sprint_time_grid
 
 COARSE = SprintSolverSettings(discretisation=SprintDiscretisation(4, 8))
 
@@ -71,13 +73,31 @@ def test_compression_limit_gives_interior_optimum_that_resimulates(athlete, star
     assert sim.steps.max_compression_m[blade].max() <= 0.25 + 1e-4
 
 
-def test_unconstrained_optimum_improves_on_the_measured_blade(athlete, start):
-    sol = solve_sprint_codesign(SprintCodesignProblem(athlete, start), settings=COARSE).require_success()
-    assert sol.sprint_time_s < simulate_sprint(athlete, start).sprint_time_s - 0.01
-    assert abs(sol.simulated_sprint_time_s - sol.sprint_time_s) < 1e-6
+def test_unconstrained_optimum_sits_on_a_schedule_boundary_and_a_hop_improves_it(athlete, start):
+    settings = dataclasses.replace(COARSE, max_schedule_hops=1, hop_step=5e-3)
+    sol = solve_sprint_codesign(SprintCodesignProblem(athlete, start), settings=settings).require_success()
+    (_, _, t_first), (_, _, t_hop) = sol.hop_history
     # Measured: the sprint time jumps between schedules, so the one-schedule optimum sits on a
-    # schedule boundary rather than on a K or D bound.
-    assert sol.on_schedule_boundary
+    # schedule boundary (not on a K or D bound); the neighbouring schedule's NLP does better.
+    assert t_first < simulate_sprint(athlete, start).sprint_time_s - 0.01
+    assert sol.schedule_hops == 1 and t_hop < t_first - 1e-3
+    assert sol.simulated_schedule_matches
+    assert abs(sol.simulated_sprint_time_s - sol.sprint_time_s) < 1e-6
+
+
+def test_grid_started_optimum_sits_on_the_lower_bounds(athlete, start):
+    # Under the pseudo-code as written a softer, less damped blade is faster: unconstrained, the
+    # best blade is the softest and least damped allowed.
+    settings = dataclasses.replace(COARSE, grid=(31, 11))
+    prob = SprintCodesignProblem(athlete, start)
+    sol = solve_sprint_codesign(prob, settings=settings).require_success()
+    assert sol.active_design == ("D_min", "K_min")
+    assert sol.K_n_per_m == pytest.approx(prob.stiffness_bounds_n_per_m[0], rel=1e-6)
+    assert sol.simulated_schedule_matches
+    assert abs(sol.simulated_sprint_time_s - sol.sprint_time_s) < 1e-6
+    times, _ = sprint_time_grid(athlete, start, np.linspace(*prob.stiffness_bounds_n_per_m, 31),
+                                np.linspace(*prob.damping_bounds_ns_per_m, 11))
+    assert sol.sprint_time_s <= np.nanmin(times) + 1e-6
 
 
 def test_failed_solve_is_not_an_optimum(athlete, start):

@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import InputError, SolverFailure
 from ..params import GRAVITY_M_PER_S2, Biped
-from ..simulate import InitialState, SimulationSettings, SprintResult, simulate_sprint
+from ..simulate import InitialState, SimulationSettings, SprintResult, simulate_sprint, sprint_time_grid
 from ..dynamics import stance_rhs_function
 from .integrators import ballistic, stance_interval
 
@@ -241,6 +241,20 @@ class SprintSolverSettings:
         Expand the MX graph to SX before solving (faster evaluations, slower set-up).
     simulation:
         Settings of the forward simulations (initial guess and verification).
+    max_schedule_hops:
+        While the optimum sits on a schedule boundary, probe the simulator a step beyond it
+        (``hop_step`` times each bound range, along each of K and D), solve the NLP on each new
+        schedule found and move to the best verified improvement; at most this many moves
+        (0: the single NLP on the initial design's schedule).
+    hop_step:
+        Probe step as a fraction of the K and D bound ranges.
+    grid:
+        ``(n_K, n_D)``: first evaluate the simulator on this grid over the bounds
+        (:func:`rspopt.simulate.sprint_time_grid`) and start the NLP from the fastest designs
+        that meet the limits, instead of from the biped's own blade. The sprint time jumps
+        between schedules, so a single NLP only finds the best blade of one schedule.
+    n_starts:
+        How many of the fastest grid designs to start an NLP from (the best verified one wins).
     """
 
     discretisation: SprintDiscretisation = field(default_factory=SprintDiscretisation)
@@ -249,6 +263,10 @@ class SprintSolverSettings:
     print_level: int = 0
     expand: bool = False
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    max_schedule_hops: int = 0
+    hop_step: float = 1e-3
+    grid: tuple[int, int] | None = None
+    n_starts: int = 1
 
 
 @dataclass(frozen=True)
@@ -344,6 +362,10 @@ class SprintSolution:
         Primal solution and multipliers (for warm starts and sensitivities).
     nlp:
         The transcribed NLP (for :mod:`rspopt.gait.sensitivity`).
+    schedule_hops:
+        Accepted moves to a neighbouring schedule (see :class:`SprintSolverSettings`).
+    hop_history:
+        ``(K, D, sprint_time)`` after the first solve and after each accepted hop.
     """
 
     success: bool
@@ -368,6 +390,8 @@ class SprintSolution:
     lam_g: np.ndarray = field(repr=False)
     lam_x: np.ndarray = field(repr=False)
     nlp: SprintNLP | None = field(default=None, repr=False, compare=False)
+    schedule_hops: int = 0
+    hop_history: tuple[tuple[float, float, float], ...] = ()
 
     def require_success(self) -> "SprintSolution":
         """Return ``self`` if the solve succeeded, else raise :class:`SolverFailure`."""
@@ -446,14 +470,14 @@ def build_sprint_nlp(
     n_flights = sum(schedule.flight_after)
     Tf = var("T_flight", n_flights, 0.0, 5.0)
     Tfin = var("T_finish", 0 if schedule.finish_in_stance else 1, 0.0, 5.0)
-    # Node states: stance i has M+1 nodes; node 0 is free only after a real flight.
-    nodes: list[list[ca.MX]] = []
-    free_td: list[ca.MX | None] = []
+    # Node states: stance i has free nodes 1..M-1 and a free liftoff (end) node; its touchdown
+    # node is the previous liftoff node (immediate touchdown) or that node flown ballistically.
+    inner_nodes: list[list[ca.MX]] = []
+    end_nodes: list[ca.MX] = []
     for i in range(N):
-        td = var(f"S{i}_td", 4, -np.inf, np.inf) if (i > 0 and schedule.flight_after[i - 1]) else None
-        free_td.append(td)
         inner = var(f"S{i}", 4 * (M - 1), -np.inf, np.inf)
-        nodes.append([td] + [inner[4 * j: 4 * j + 4] for j in range(M - 1)])
+        inner_nodes.append([inner[4 * j: 4 * j + 4] for j in range(M - 1)])
+        end_nodes.append(var(f"S{i}_end", 4, -np.inf, np.inf))
     x = ca.vertcat(*x_parts)
 
     g_rows: list[ca.MX] = []
@@ -477,58 +501,58 @@ def build_sprint_nlp(
         t0 = (vy0 + math.sqrt(vy0 * vy0 + 2 * g_acc * (y0 - first[3]))) / g_acc
     else:
         t0 = 0.0
-    s_td = ballistic(s_init, t0, g_acc)
+
+    # Touchdown states, foot positions and leg parameters of every stance; the phase transitions.
+    flight_k = 0
+    flight_times: list[ca.MX] = []
+    touchdowns: list[ca.MX] = []
+    pars: list[ca.MX] = []
+    for i, leg in enumerate(schedule.legs):
+        L0, Ki, Di, H0, th = legp[leg]
+        if i == 0:
+            s_td = ballistic(s_init, t0, g_acc)
+        elif schedule.flight_after[i - 1]:
+            tf = Tf[flight_k]
+            flight_k += 1
+            lift = end_nodes[i - 1]
+            s_td = ballistic(lift, tf, g_acc)
+            # Touchdown where the pseudo-code puts it: the COM falls to the new leg's H0 ...
+            con(s_td[1] - H0, 0, 0, "touchdown at H0")
+            # ... on the way down, after lifting off above H0 (else it would land at once).
+            con(s_td[3], -np.inf, 0, "validity: descending touchdown")
+            con(lift[1] - H0, 0, np.inf, "validity: liftoff above next H0")
+            flight_times.append(tf)
+        else:
+            # Liftoff below the next H0: the next leg lands at once, at the liftoff state.
+            s_td = end_nodes[i - 1]
+            con(s_td[1] - H0, -np.inf, 0, "validity: liftoff below next H0")
+            flight_times.append(ca.MX(0))
+        cop = s_td[0] + s_td[1] / ca.tan(th)
+        touchdowns.append(s_td)
+        pars.append(ca.vertcat(cop, L0, Ki, Di, mass, g_acc))
+
+    # All shooting intervals of the sprint in one mapped call (they are independent given x).
+    starts = ca.horzcat(*[ca.horzcat(touchdowns[i], *inner_nodes[i]) for i in range(N)])
+    par_all = ca.horzcat(*[ca.repmat(pars[i], 1, M) for i in range(N)])
+    h_all = ca.horzcat(*[ca.repmat(T[i] / M, 1, M) for i in range(N)])
+    ends, F_sub, L_sub = interval.map(N * M)(starts, par_all, h_all)
+    td_F = rhs.map(N)(ca.horzcat(*touchdowns), ca.horzcat(*pars))
 
     blade_F: list[ca.MX] = []
     blade_c: list[ca.MX] = []
-    flight_k = 0
-    flight_times: list[ca.MX] = []
-    last_state = None
     for i, leg in enumerate(schedule.legs):
-        L0, Ki, Di, H0, th = legp[leg]
-        if i > 0:
-            nxt_H0 = H0
-            if schedule.flight_after[i - 1]:
-                tf = Tf[flight_k]
-                flight_k += 1
-                land = ballistic(last_state, tf, g_acc)
-                con(free_td[i] - land, 0, 0, "flight continuity")
-                # Touchdown where the pseudo-code puts it: the COM falls to the new leg's H0 ...
-                con(free_td[i][1] - nxt_H0, 0, 0, "touchdown at H0")
-                # ... on the way down, after lifting off above H0 (else it would land at once).
-                con(free_td[i][3], -np.inf, 0, "validity: descending touchdown")
-                con(last_state[1] - nxt_H0, 0, np.inf, "validity: liftoff above next H0")
-                s_td = free_td[i]
-                flight_times.append(tf)
-            else:
-                # Liftoff below the next H0: the next leg lands at once, at the liftoff state.
-                con(last_state[1] - nxt_H0, -np.inf, 0, "validity: liftoff below next H0")
-                s_td = last_state
-                flight_times.append(ca.MX(0))
-        cop = s_td[0] + s_td[1] / ca.tan(th)
-        par = ca.vertcat(cop, L0, Ki, Di, mass, g_acc)
-        h = T[i] / M
-        starts = [s_td] + nodes[i][1:]
-        _, F_td, Ltd = rhs(s_td, par)
-        con(F_td / _F_SCALE, -np.inf, 0, "validity: leg pushes at touchdown")
-        Fs = [F_td]
-        Ls = [Ltd]
-        for j in range(M):
-            s_end, F_sub, L_sub = interval(starts[j], par, h)
-            if j < M - 1:
-                con(starts[j + 1] - s_end, 0, 0, "stance continuity")
-            else:
-                last_state = s_end
-            Fs.append(F_sub)
-            Ls.append(L_sub)
-        F_all = ca.vertcat(*Fs)
-        L_all = ca.vertcat(*Ls)
-        final = i == N - 1
-        if final and schedule.finish_in_stance:
+        L0 = legp[leg][0]
+        cols = slice(i * M, (i + 1) * M)
+        targets = ca.horzcat(*inner_nodes[i], end_nodes[i])
+        con(targets - ends[:, cols], 0, 0, "stance continuity")
+        con(td_F[1][i] / _F_SCALE, -np.inf, 0, "validity: leg pushes at touchdown")
+        F_all = ca.vertcat(td_F[1][i], ca.vec(F_sub[:, cols]))
+        L_all = ca.vertcat(td_F[2][i], ca.vec(L_sub[:, cols]))
+        if i == N - 1 and schedule.finish_in_stance:
             # The last stance ends at the finish line, before its liftoff.
-            con(last_state[0] - finish, 0, 0, "finish in stance")
+            con(end_nodes[i][0] - finish, 0, 0, "finish in stance")
             con(F_all / _F_SCALE, -np.inf, 0, "validity: no liftoff before the finish")
-            con(s_td[0] - finish, -np.inf, 0, "validity: finish not before the last touchdown")
+            con(touchdowns[i][0] - finish, -np.inf, 0, "validity: finish not before the last touchdown")
         else:
             # Liftoff is the first sign change of F on the RK4 grid, and it ends the stance.
             con(F_all[:-1] / _F_SCALE, -np.inf, 0, "validity: no earlier liftoff")
@@ -536,6 +560,7 @@ def build_sprint_nlp(
         if leg == "prosthetic":
             blade_F.append(-F_all)
             blade_c.append(L0 - L_all)
+    last_state = end_nodes[-1]
 
     if not schedule.finish_in_stance:
         nxt = "intact" if schedule.legs[-1] == "prosthetic" else "prosthetic"
@@ -597,14 +622,13 @@ def _initial_guess(problem, schedule, guess, disc, interval, blocks) -> np.ndarr
         lp = b.leg(leg)
         s = st.touchdown_state[i].copy()
         par = [st.cop_x_m[i], lp.L0, lp.K, lp.D, b.mass_kg, problem.gravity_m_per_s2]
-        if i > 0 and schedule.flight_after[i - 1]:
-            vals[f"S{i}_td"] = s.copy()
-        inner = []
+        after = []
         for _ in range(M):
             s = np.array(interval(s, par, st.stance_time_s[i] / M)[0]).ravel()
-            inner.append(s)
-        # Free node j (1..M-1) is the state at the start of interval j; the end is an expression.
-        vals[f"S{i}"] = np.concatenate(inner[:-1]) if M > 1 else np.zeros(0)
+            after.append(s)
+        # Free node j (1..M-1) is the state after j intervals; the end node is the liftoff.
+        vals[f"S{i}"] = np.concatenate(after[:-1]) if M > 1 else np.zeros(0)
+        vals[f"S{i}_end"] = after[-1]
     out = []
     for name, size in blocks:
         v = vals.get(name, np.zeros(size))
@@ -667,7 +691,96 @@ def solve_sprint_codesign(
     """
     settings = settings or SprintSolverSettings()
     sim_settings = replace(settings.simulation, finish_distance_m=problem.finish_distance_m)
-    guess = simulate_sprint(problem.biped, problem.initial, sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2)
+    if fix_blade or settings.grid is None:
+        best = _solve_on_schedule(problem, problem.biped, settings, sim_settings, fix_blade)
+    else:
+        best = None
+        for biped in _grid_starts(problem, settings, sim_settings):
+            cand = _solve_on_schedule(problem, biped, settings, sim_settings, False)
+            if best is None or _better(cand, best):
+                best = cand
+        if best is None:
+            raise InputError("no design on the search grid finishes the sprint within the constraints",
+                             field="settings.grid", value=settings.grid)
+    if fix_blade or settings.max_schedule_hops == 0:
+        return best
+    # Hop across schedule boundaries: the sprint time jumps there, so the neighbouring
+    # schedule's NLP may reach a better blade. Accept a hop only if it improves and verifies.
+    visited = {best.schedule}
+    history = [(best.K_n_per_m, best.D_ns_per_m, best.sprint_time_s)]
+    hops = 0
+    while hops < settings.max_schedule_hops and best.success and best.on_schedule_boundary:
+        improved = None
+        for design in _probe_designs(problem, best, settings.hop_step):
+            biped = problem.biped.with_blade(K=design[0], D=design[1])
+            sim = simulate_sprint(biped, problem.initial, sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2)
+            if not sim.finished or SprintSchedule.from_simulation(sim) in visited:
+                continue
+            visited.add(SprintSchedule.from_simulation(sim))
+            cand = _solve_on_schedule(problem, biped, settings, sim_settings, False)
+            if (cand.success and cand.simulated_schedule_matches
+                    and cand.sprint_time_s < (improved or best).sprint_time_s - 1e-9):
+                improved = cand
+        if improved is None:
+            break
+        best = improved
+        hops += 1
+        history.append((best.K_n_per_m, best.D_ns_per_m, best.sprint_time_s))
+    return replace(best, schedule_hops=hops, hop_history=tuple(history))
+
+
+def _better(a: "SprintSolution", b: "SprintSolution") -> bool:
+    """``a`` beats ``b``: a verified success beats anything else, then the lower sprint time."""
+    ok_a = a.success and a.simulated_schedule_matches
+    ok_b = b.success and b.simulated_schedule_matches
+    if ok_a != ok_b:
+        return ok_a
+    return a.sprint_time_s < b.sprint_time_s
+
+
+def _grid_starts(problem: SprintCodesignProblem, settings: SprintSolverSettings,
+                 sim_settings: SimulationSettings) -> list[Biped]:
+    """The ``n_starts`` fastest designs of a simulator grid over the bounds that meet the limits."""
+    nk, nd = settings.grid  # type: ignore[misc]
+    Ks = np.linspace(*problem.stiffness_bounds_n_per_m, nk)
+    Ds = np.linspace(*problem.damping_bounds_ns_per_m, nd)
+    times, _ = sprint_time_grid(problem.biped, problem.initial, Ks, Ds, sim_settings,
+                                gravity_m_per_s2=problem.gravity_m_per_s2)
+    order = np.argsort(np.where(np.isfinite(times), times, np.inf), axis=None)
+    out: list[Biped] = []
+    for flat in order:
+        if len(out) >= settings.n_starts or not np.isfinite(times.flat[flat]):
+            break
+        i, j = np.unravel_index(flat, times.shape)
+        biped = problem.biped.with_blade(K=float(Ks[i]), D=float(Ds[j]))
+        st = simulate_sprint(biped, problem.initial, sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2).steps
+        blade = np.array([leg == "prosthetic" for leg in st.leg])
+        # The limits are checked on the simulator's grid, as the NLP checks them on its own.
+        if problem.max_blade_force_n is not None and st.peak_force_n[blade].max() > problem.max_blade_force_n:
+            continue
+        if (problem.max_blade_compression_m is not None
+                and st.max_compression_m[blade].max() > problem.max_blade_compression_m):
+            continue
+        out.append(biped)
+    return out
+
+
+def _probe_designs(problem: SprintCodesignProblem, sol: "SprintSolution", step: float) -> list[tuple[float, float]]:
+    """Designs a small step from ``sol`` along each axis, inside the bounds, to find neighbouring schedules."""
+    (klo, khi), (dlo, dhi) = problem.stiffness_bounds_n_per_m, problem.damping_bounds_ns_per_m
+    dk, dd = step * (khi - klo), step * (dhi - dlo)
+    out = []
+    for K, D in ((sol.K_n_per_m + dk, sol.D_ns_per_m), (sol.K_n_per_m - dk, sol.D_ns_per_m),
+                 (sol.K_n_per_m, sol.D_ns_per_m + dd), (sol.K_n_per_m, sol.D_ns_per_m - dd)):
+        if klo <= K <= khi and dlo <= D <= dhi:
+            out.append((K, D))
+    return out
+
+
+def _solve_on_schedule(problem: SprintCodesignProblem, biped: Biped, settings: SprintSolverSettings,
+                       sim_settings: SimulationSettings, fix_blade: bool) -> "SprintSolution":
+    """One NLP on the schedule that ``biped`` (the initial design) takes in the simulator."""
+    guess = simulate_sprint(biped, problem.initial, sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2)
     schedule = SprintSchedule.from_simulation(guess)
     t_build = time.perf_counter()
     nlp = build_sprint_nlp(problem, schedule, guess, discretisation=settings.discretisation)
@@ -702,12 +815,13 @@ def _solution(problem, nlp, out, stats, solve_time, build_time, sim_settings, lb
 
     active = tuple(sorted({str(nlp.row_tags[r]) for r in binding(nlp.design_rows)}))
     boundary = bool(binding(nlp.validity_rows).size)
-    sim = simulate_sprint(problem.biped.with_blade(K=K, D=D) if K > 0 else problem.biped, problem.initial,
-                          sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2)
-    try:
-        sim_schedule = SprintSchedule.from_simulation(sim)
-    except InputError:
-        sim_schedule = None
+    sim_time, sim_schedule = math.nan, None
+    if K > 0 and np.isfinite(D):
+        sim = simulate_sprint(problem.biped.with_blade(K=K, D=D), problem.initial,
+                              sim_settings, gravity_m_per_s2=problem.gravity_m_per_s2)
+        sim_time = sim.sprint_time_s
+        if sim.finished:
+            sim_schedule = SprintSchedule.from_simulation(sim)
     return SprintSolution(
         success=bool(success),
         status=status,
@@ -724,7 +838,7 @@ def _solution(problem, nlp, out, stats, solve_time, build_time, sim_settings, lb
         blade_max_compression_m=float(pkc[0]),
         on_schedule_boundary=boundary,
         active_design=active,
-        simulated_sprint_time_s=float(sim.sprint_time_s),
+        simulated_sprint_time_s=float(sim_time),
         simulated_schedule_matches=sim_schedule == nlp.schedule,
         schedule=nlp.schedule,
         x=xv,
