@@ -21,6 +21,7 @@ import csv
 import math
 import os
 import tempfile
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -595,6 +596,15 @@ def sprint_motion(run_dir: str | Path, blade: str, *, rate_hz: float = 200.0, an
                         analog_rate_hz=float(analog_rate_hz), time_s=ta, force_n=force, cop_m=point)
 
 
+def _blade_labels(run_dir: Path) -> dict[str, str]:
+    """Blade name -> label from the run's problem.toml (empty when it has none)."""
+    p = run_dir / "problem.toml"
+    if not p.is_file():
+        return {}
+    blades = tomllib.loads(p.read_text()).get("blades", [])
+    return {str(b["name"]): str(b.get("label") or b["name"]) for b in blades if isinstance(b, dict) and "name" in b}
+
+
 def export_sprint(
     run_dir: str | Path,
     *,
@@ -632,6 +642,7 @@ def export_sprint(
     names = list(blades) if blades is not None else sorted(p.stem for p in (run_dir / "trajectories").glob("*.csv"))
     if not names:
         raise InputError("no trajectories to export (not a forward run folder?)", file=run_dir)
+    labels = _blade_labels(run_dir)
     result = {}
     for blade in names:
         m = sprint_motion(run_dir, blade, rate_hz=rate_hz, analog_rate_hz=analog_rate_hz)
@@ -649,6 +660,6 @@ def export_sprint(
         g = None
         if gif:
             g = animate(m.positions_m, m.labels, [("COM", "COP")], out / f"{blade}.gif", 20.0, rate_hz=m.rate_hz,
-                        follow="COM", duration_s=gif_duration_s, title=f"{blade}: SLIP")
+                        follow="COM", duration_s=gif_duration_s, title=f"{labels.get(blade, blade)}: SLIP")
         result[blade] = SprintExport(c3d=c3d, trc=trc, mot=mot, gif=g)
     return result

@@ -46,6 +46,7 @@ from . import __version__
 from .errors import InputError
 
 __all__ = [
+    "FORMATS",
     "ReportPaths",
     "RunData",
     "RunStatus",

@@ -237,8 +237,12 @@ def test_exported_force_points_from_contact_to_com_with_the_leg_force(forward_ru
 
 
 def test_export_sprint_writes_files_that_read_back(forward_run, tmp_path):
-    out = ex.export_sprint(forward_run, out_dir=tmp_path / "exp", blades=["sprinter_1e90"], gif=False)
+    out = ex.export_sprint(forward_run, out_dir=tmp_path / "exp", blades=["sprinter_1e90"], gif_duration_s=0.2)
     e = out["sprinter_1e90"]
+    from PIL import Image
+
+    with Image.open(e.gif) as im:
+        assert im.n_frames == 5                                  # 0.2 s at 20 frames per second
     m = ex.sprint_motion(forward_run, "sprinter_1e90")
     c = ezc3d.c3d(str(e.c3d))
     assert list(c["parameters"]["POINT"]["LABELS"]["value"]) == ["COM", "COP"]
