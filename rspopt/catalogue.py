@@ -1,0 +1,234 @@
+"""The results catalogue of a large study: one SQLite file, one row per evaluated point.
+
+A study (:mod:`rspopt.scale`) writes ``catalogue.sqlite`` in its run folder. The coordinating
+process is the only writer: workers compute and send their results back, and the coordinator
+commits each batch as it arrives, in one transaction, so an interrupted study keeps every point
+that was committed and a resumed study solves only the missing ones. The database is in WAL
+mode while the study runs (a reader, such as a progress monitor, never blocks the writer) with
+``synchronous = FULL`` (a committed point survives a crash of the machine, not only of the
+process); :meth:`Catalogue.close` with ``finalize=True`` switches it back to a plain rollback
+journal so that the published file is self-contained and can be read from a read-only folder.
+
+Tables
+------
+``meta(key TEXT PRIMARY KEY, value TEXT)``
+    ``fingerprint`` (of the resolved problem and study: a resume must match it),
+    ``parameters`` (JSON list of parameter paths, in column order), ``n_points``, ``created_utc``.
+``points``
+    ``id`` (the point's index in the study's expansion), ``parameters`` (JSON object
+    ``{path: value}``), one column ``"p.<path>"`` per parameter, ``status`` (``ok``, ``fell``,
+    ``stopped``, ``invalid``, ``failed``, ``crashed``, ...: see :mod:`rspopt.scale`),
+    ``objective`` (REAL or NULL), ``figures`` (JSON of scalars; NaN stored as null), ``error``
+    (one line, or NULL), ``elapsed_s``, ``worker`` (``host:pid``), ``finished_utc``.
+
+Example
+-------
+>>> import sqlite3
+>>> con = sqlite3.connect("results/forward_kd/catalogue.sqlite")  # doctest: +SKIP
+>>> con.execute("SELECT id, objective FROM points WHERE status = 'ok' ORDER BY objective LIMIT 3")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+from .errors import InputError
+from .runfolder import to_jsonable
+
+__all__ = ["PointRecord", "Catalogue", "read_points", "CATALOGUE_FILE"]
+
+CATALOGUE_FILE = "catalogue.sqlite"
+"""File name of the catalogue inside a study's run folder."""
+
+_FIXED_COLUMNS = ("id", "parameters", "status", "objective", "figures", "error", "elapsed_s", "worker",
+                  "finished_utc")
+
+
+@dataclass(frozen=True)
+class PointRecord:
+    """The result of one study point, as stored in the catalogue.
+
+    Attributes
+    ----------
+    id:
+        Index of the point in the study's expansion (stable across runs of the same study).
+    parameters:
+        ``{path: value}`` of the overrides that made this point.
+    status:
+        ``"ok"`` or why not (see :mod:`rspopt.scale`).
+    objective:
+        The evaluator's objective (minimised; s for a forward study), or ``None``.
+    figures:
+        Scalars (possibly nested in mappings) describing the point.
+    error:
+        One line saying what went wrong, or ``None``.
+    elapsed_s:
+        Wall time spent on the point by its worker, s.
+    worker:
+        ``host:pid`` of the process that evaluated it.
+    """
+
+    id: int
+    parameters: Mapping[str, Any]
+    status: str
+    objective: float | None = None
+    figures: Mapping[str, Any] = field(default_factory=dict)
+    error: str | None = None
+    elapsed_s: float = 0.0
+    worker: str = ""
+
+
+def _json(obj: Any) -> str:
+    # Sorted keys make the stored text a function of the content only (comparable across runs).
+    return json.dumps(to_jsonable(obj), sort_keys=True, allow_nan=False)
+
+
+def _number_or_null(v: float | None) -> float | None:
+    return to_jsonable(None if v is None else float(v))
+
+
+def _column(path: str) -> str:
+    return '"p.' + path.replace('"', '""') + '"'
+
+
+class Catalogue:
+    """An open catalogue (the one writer); use as a context manager.
+
+    Parameters
+    ----------
+    path:
+        The SQLite file; created with its tables if absent.
+    parameters:
+        Parameter paths of the study, in order (one column each).
+    fingerprint:
+        Identity of the study (resolved problem and study specification). Opening an existing
+        catalogue with another fingerprint raises :class:`InputError`: resuming a different
+        study would mix its points with this one's.
+    n_points:
+        Number of points of the study (recorded in ``meta``).
+
+    Raises
+    ------
+    InputError
+        If the file is not a catalogue or belongs to another study.
+    """
+
+    def __init__(self, path: str | Path, *, parameters: Sequence[str], fingerprint: str, n_points: int) -> None:
+        self.path = Path(path)
+        self.parameters = tuple(parameters)
+        self._con = sqlite3.connect(self.path, isolation_level=None)
+        try:
+            self._setup(fingerprint, n_points)
+        except BaseException:
+            self._con.close()
+            raise
+
+    def _setup(self, fingerprint: str, n_points: int) -> None:
+        con = self._con
+        try:
+            con.execute("PRAGMA journal_mode = WAL")
+        except sqlite3.DatabaseError as err:
+            raise InputError(f"not an SQLite catalogue ({err})", file=self.path) from None
+        con.execute("PRAGMA synchronous = FULL")
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            con.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+            stored = dict(con.execute("SELECT key, value FROM meta").fetchall())
+            if stored:
+                if stored.get("fingerprint") != fingerprint:
+                    raise InputError(
+                        "this catalogue belongs to a different study (the problem or its [study] changed); "
+                        "start again with --overwrite", file=self.path)
+            else:
+                params_sql = "".join(f", {_column(p)}" for p in self.parameters)
+                con.execute(
+                    "CREATE TABLE points (id INTEGER PRIMARY KEY, parameters TEXT NOT NULL"
+                    f"{params_sql}, status TEXT NOT NULL, objective REAL, figures TEXT NOT NULL, error TEXT, "
+                    "elapsed_s REAL, worker TEXT, finished_utc TEXT)")
+                con.execute("CREATE INDEX points_status ON points (status)")
+                con.executemany("INSERT INTO meta (key, value) VALUES (?, ?)", [
+                    ("fingerprint", fingerprint),
+                    ("parameters", json.dumps(list(self.parameters))),
+                    ("n_points", str(int(n_points))),
+                    ("created_utc", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
+                ])
+            con.execute("COMMIT")
+        except BaseException:
+            con.execute("ROLLBACK")
+            raise
+
+    def __enter__(self) -> "Catalogue":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close()
+
+    def done_ids(self) -> set[int]:
+        """Ids of the points already in the catalogue (whatever their status)."""
+        return {row[0] for row in self._con.execute("SELECT id FROM points")}
+
+    def add(self, records: Iterable[PointRecord]) -> int:
+        """Commit a batch of points in one transaction; returns how many were added."""
+        cols = ("id", "parameters", *(_column(p) for p in self.parameters), "status", "objective", "figures",
+                "error", "elapsed_s", "worker", "finished_utc")
+        sql = f"INSERT INTO points ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})"
+        now = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        rows = []
+        for r in records:
+            values = [to_jsonable(r.parameters.get(p)) for p in self.parameters]
+            rows.append((int(r.id), _json(dict(r.parameters)), *values, r.status, _number_or_null(r.objective),
+                         _json(dict(r.figures)), r.error, float(r.elapsed_s), r.worker, now))
+        con = self._con
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            con.executemany(sql, rows)
+            con.execute("COMMIT")
+        except BaseException:
+            con.execute("ROLLBACK")
+            raise
+        return len(rows)
+
+    def counts(self) -> dict[str, int]:
+        """Number of points per status."""
+        return dict(self._con.execute("SELECT status, COUNT(*) FROM points GROUP BY status ORDER BY status"))
+
+    def records(self) -> list[PointRecord]:
+        """Every stored point, by id."""
+        return _records(self._con)
+
+    def close(self, *, finalize: bool = False) -> None:
+        """Close the catalogue; ``finalize`` first leaves WAL mode (a self-contained file to publish)."""
+        if finalize:
+            self._con.execute("PRAGMA journal_mode = DELETE")
+        self._con.close()
+
+
+def _records(con: sqlite3.Connection) -> list[PointRecord]:
+    rows = con.execute("SELECT id, parameters, status, objective, figures, error, elapsed_s, worker "
+                       "FROM points ORDER BY id").fetchall()
+    return [PointRecord(i, json.loads(p), s, o, json.loads(f), e, t or 0.0, w or "") for i, p, s, o, f, e, t, w in rows]
+
+
+def read_points(path: str | Path) -> list[PointRecord]:
+    """Every point of a catalogue file, by id, read-only (works while a study is writing it).
+
+    Raises
+    ------
+    InputError
+        If the file does not exist or is not a catalogue.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such catalogue", file=path)
+    con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+    try:
+        return _records(con)
+    except sqlite3.DatabaseError as err:
+        raise InputError(f"not a study catalogue ({err})", file=path) from None
+    finally:
+        con.close()

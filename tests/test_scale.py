@@ -1,0 +1,389 @@
+"""Large studies: specification, expansion, evaluation against the simulator, pool and Dask runs,
+worker crashes, interruption and resume (including a SIGKILL of the whole study)."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rspopt import scale
+from rspopt.catalogue import read_points
+from rspopt.errors import InputError
+from rspopt.params import Biped
+from rspopt.simulate import simulate_sprint, sprint_time_grid
+
+REPO = Path(__file__).resolve().parents[1]
+
+BASE = """
+name = "kd_study"
+kind = "forward"
+[subject]
+preset = "paper"
+[legs.prosthetic]
+preset = "table1.sprinter_1e90.prosthetic"
+[legs.intact]
+preset = "table1.sprinter_1e90.intact"
+[initial]
+x_m = 0.0
+y_m = 0.941
+vx_m_per_s = 7.11
+vy_m_per_s = 0.0
+first_leg = "prosthetic"
+[simulation]
+finish_distance_m = {distance}
+[[blades]]
+name = "blade"
+K = 1.69e4
+D = 8.77
+"""
+
+GRID = """
+[study]
+method = "grid"
+[[study.parameters]]
+path = "blades[0].K"
+min = 1.0e4
+max = 3.0e4
+n = {nk}
+[[study.parameters]]
+path = "blades[0].D"
+values = [0.0, 200.0, 1500.0]
+[[study.parameters]]
+path = "subject.mass_kg"
+values = [60.0, 72.0]
+"""
+
+
+def _doc(study: str = GRID, *, distance: float = 100.0, **fmt) -> dict:
+    return tomllib.loads(BASE.format(distance=distance) + study.format(**fmt))
+
+
+def _problem(study: str = GRID, *, distance: float = 100.0, file: str = "kd.toml", **fmt) -> scale.ScaledProblem:
+    return scale.parse_scaled(_doc(study, distance=distance, **fmt), file=file)
+
+
+def _results(records):
+    """What must agree between two runs of a study: everything but timing and worker."""
+    return [(r.id, r.parameters, r.status, r.objective, r.figures, r.error) for r in records]
+
+
+# ------------------------------------------------------------------------------------------
+# Specification
+# ------------------------------------------------------------------------------------------
+
+
+def test_parse_path_and_overrides():
+    assert scale.parse_path("blades[0].K") == ("blades", 0, "K")
+    assert scale.parse_path("a.b[2][1].c") == ("a", "b", 2, 1, "c")
+    for bad in ("", "a..b", "0a", "a[x]", "a.b c", "a[-1]"):
+        with pytest.raises(ValueError):
+            scale.parse_path(bad)
+    raw = _doc(nk=2)
+    raw.pop("study")
+    doc = scale.apply_overrides(raw, {"blades[0].K": 2.0e4, "legs.prosthetic.K": 1.5e4})
+    assert doc["blades"][0]["K"] == 2.0e4 and doc["legs"]["prosthetic"]["K"] == 1.5e4
+    assert raw["blades"][0]["K"] == 1.69e4 and "K" not in raw["legs"]["prosthetic"]  # a copy
+    with pytest.raises(LookupError):
+        scale.apply_overrides(raw, {"blades[1].K": 1.0})
+
+
+@pytest.mark.parametrize("study, field, fragment", [
+    ('[study]\nmethod = "sobol"\n[[study.parameters]]\npath = "blades[0].K"\nvalues = [1.0]',
+     "study.method", "must be one of"),
+    ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "blades[2].K"\nvalues = [1.0]',
+     "study.parameters[0].path", "not in the problem"),
+    ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "legs.prosthetic.Kk"\nvalues = [1.0e4]',
+     "study.parameters[0].path", "not a key"),
+    ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "kind"\nvalues = ["identify"]',
+     "study.parameters[0].path", "cannot vary"),
+    ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "blades[0].K"\nmin = 2.0\nmax = 1.0\nn = 3',
+     "study.parameters[0].max", "must be > min"),
+    ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "blades[0].K"\nvalues = [1.0]\nn = 3',
+     "study.parameters[0].n", "unknown key"),
+    ('[study]\nmethod = "latin_hypercube"\n[[study.parameters]]\npath = "blades[0].K"\nmin = 1.0\nmax = 2.0',
+     "study.n", "missing"),
+    ('[study]\nmethod = "monte_carlo"\nn = 5\n[[study.parameters]]\npath = "blades[0].K"\n'
+     'distribution = "normal"\nmean = 1.0\nsd = 0.0', "study.parameters[0].sd", "must be > 0"),
+    ('[study]\nmethod = "monte_carlo"\nn = 5\n[[study.parameters]]\npath = "blades[0].K"\n'
+     'distribution = "normal"\nfrom_run = "no/such/run"\nleg = "prosthetic"\nparam = "K"',
+     "study.parameters[0].from_run", "summary.json"),
+    ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "blades[0].K"\nvalues = [1.0]\n'
+     '[[study.parameters]]\npath = "blades[0].K"\nvalues = [2.0]', "study.parameters", "once"),
+])
+def test_bad_study_names_file_field_and_value(study, field, fragment):
+    with pytest.raises(InputError) as info:
+        _problem(study)
+    err = info.value
+    assert err.file == "kd.toml" and err.field == field and fragment in err.reason, err.one_line()
+
+
+def test_grid_expansion_order_and_size():
+    problem = _problem(nk=3)
+    points = scale.expand_points(problem.spec)
+    assert problem.spec.n_points == len(points) == 3 * 3 * 2
+    assert [p.id for p in points] == list(range(18))
+    assert points[0].values == (1.0e4, 0.0, 60.0) and points[1].values == (1.0e4, 0.0, 72.0)
+    assert points[-1].values == (3.0e4, 1500.0, 72.0)  # the first parameter varies slowest
+
+
+def test_latin_hypercube_is_stratified_and_reproducible():
+    study = ('[study]\nmethod = "latin_hypercube"\nn = 40\nseed = 7\n'
+             '[[study.parameters]]\npath = "blades[0].K"\nmin = 1.0e4\nmax = 3.0e4\n'
+             '[[study.parameters]]\npath = "blades[0].D"\nmin = 0.0\nmax = 400.0')
+    spec = _problem(study).spec
+    pts = np.array([p.values for p in scale.expand_points(spec)])
+    assert pts.shape == (40, 2)
+    for j, (lo, hi) in enumerate([(1.0e4, 3.0e4), (0.0, 400.0)]):
+        strata = np.floor((pts[:, j] - lo) / (hi - lo) * 40).astype(int)
+        assert sorted(strata) == list(range(40))  # one sample in each of the n equal strata
+    again = np.array([p.values for p in scale.expand_points(_problem(study).spec)])
+    other = np.array([p.values for p in scale.expand_points(_problem(study.replace("seed = 7", "seed = 8")).spec)])
+    assert np.array_equal(pts, again) and not np.array_equal(pts, other)
+
+
+def test_monte_carlo_from_an_identification_run(tmp_path):
+    run = tmp_path / "results" / "paper_identify"
+    run.mkdir(parents=True)
+    summary = {"kind": "identify", "legs": {"prosthetic": {"K": 17000.0, "K_sd": 400.0, "D": 9.0, "D_sd": None}}}
+    (run / "summary.json").write_text(json.dumps(summary))
+    study = ('[study]\nmethod = "monte_carlo"\nn = 4000\nseed = 3\n[[study.parameters]]\npath = "blades[0].K"\n'
+             'distribution = "normal"\nfrom_run = "results/paper_identify"\nleg = "prosthetic"\nparam = "K"')
+    problem = scale.parse_scaled(_doc(study), file="kd.toml", base_dir=tmp_path)
+    p = problem.spec.parameters[0]
+    assert (p.mean, p.sd) == (17000.0, 400.0) and "results/paper_identify" in p.source
+    k = np.array([pt.values[0] for pt in scale.expand_points(problem.spec)])
+    # Sample mean within 4 standard errors, SD within 5 %.
+    assert abs(k.mean() - 17000.0) < 4 * 400.0 / np.sqrt(k.size) and abs(k.std() / 400.0 - 1) < 0.05
+    assert problem.resolved["study"]["parameters"][0] == {"path": "blades[0].K", "distribution": "normal",
+                                                        "mean": 17000.0, "sd": 400.0, "source": p.source}
+    with pytest.raises(InputError, match="no bootstrap"):
+        scale.parse_scaled(_doc(study.replace('param = "K"', 'param = "D"')), file="kd.toml", base_dir=tmp_path)
+
+
+# ------------------------------------------------------------------------------------------
+# Evaluation
+# ------------------------------------------------------------------------------------------
+
+
+def test_points_agree_with_the_compiled_grid_and_the_paper(paper_start, sprinter):
+    # Oracle: the simulator's own parallel K x D grid, an independent code path to the same physics.
+    study = ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "blades[0].K"\nvalues = [1.69e4, 2.5e4]\n'
+             '[[study.parameters]]\npath = "blades[0].D"\nvalues = [8.77, 300.0, 1500.0]')
+    problem = _problem(study)
+    points = scale.expand_points(problem.spec)
+    results = scale.evaluate_points(scale.evaluate_forward, problem.raw, problem.file, problem.spec.paths,
+                                    [(p.id, p.values) for p in points])
+    times, codes = sprint_time_grid(sprinter, paper_start, [1.69e4, 2.5e4], [8.77, 300.0, 1500.0])
+    for r, t, c in zip(results, times.ravel(), codes.ravel()):
+        rec = r.record
+        if c == 0:
+            assert rec.status == "ok" and rec.objective == t and rec.figures["sprint_time_s"]["blade"] == t
+        else:
+            assert rec.status in ("fell", "stopped") and rec.objective is None
+    assert results[0].record.objective == pytest.approx(8.576, abs=5e-4)  # Table 1 Sprinter, 7.11 m/s
+    heavy = simulate_sprint(Biped(72.0, sprinter.prosthetic, sprinter.intact), paper_start)
+    mass = scale.evaluate_points(scale.evaluate_forward, problem.raw, "kd.toml", ("subject.mass_kg",), [(0, (72.0,))])
+    assert mass[0].record.objective == heavy.sprint_time_s
+    assert mass[0].record.figures["n_steps"]["blade"] == len(heavy.steps)
+
+
+def _raising(study, *, trajectories=False):
+    if study.blades[0].K > 2.0e4:
+        raise RuntimeError("solver blew up\nsecond line")
+    return scale.evaluate_forward(study, trajectories=trajectories)
+
+
+def _killing(study, *, trajectories=False):
+    if study.blades[0].K == 2.0e4:
+        os._exit(7)  # a segfault or the OOM killer: the worker process is gone
+    return scale.evaluate_forward(study, trajectories=trajectories)
+
+
+def test_invalid_and_failing_points_are_reported_not_raised():
+    study = ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "blades[0].K"\n'
+             'values = [-5.0, 1.69e4, 2.5e4, "stiff"]')
+    problem = _problem(study)
+    results = scale.evaluate_points(_raising, problem.raw, problem.file, problem.spec.paths,
+                                    [(p.id, p.values) for p in scale.expand_points(problem.spec)])
+    recs = [r.record for r in results]
+    assert [r.status for r in recs] == ["invalid", "ok", "failed", "invalid"]
+    assert recs[0].error == "kd.toml: blades[0].K = -5.0: must be > 0"
+    assert recs[3].error == "kd.toml: blades[0].K = 'stiff': must be a number"
+    assert recs[2].error == "RuntimeError: solver blew up"
+
+
+# ------------------------------------------------------------------------------------------
+# Execution: process pool, Dask, crashes
+# ------------------------------------------------------------------------------------------
+
+
+def test_process_pool_study_publishes_a_complete_run_folder(tmp_path):
+    problem = _problem(nk=4)
+    seen = []
+    summary, run = scale.solve_study(problem, results_dir=tmp_path, workers=2, progress=seen.append)
+    assert run == tmp_path / "kd_study" and not (tmp_path / ".partial-kd_study").exists()
+    recs = read_points(run / "catalogue.sqlite")
+    assert [r.id for r in recs] == list(range(24))
+    assert summary["counts"] == {s: sum(r.status == s for r in recs) for s in {r.status for r in recs}}
+    assert summary["counts"]["ok"] > 0 and summary["counts"].get("fell", 0) > 0  # D = 1500 falls
+    assert summary["success"] is True and summary["workers"] == 2 and summary["backend"] == "process_pool"
+    best = min((r for r in recs if r.status == "ok"), key=lambda r: r.objective)
+    assert summary["best"]["id"] == best.id and summary["objective"]["min"] == best.objective
+    assert seen[-1].done == seen[-1].total == 24 and seen[-1].points_per_second > 0
+    assert [p.done for p in seen] == sorted(p.done for p in seen)
+    on_disk = json.loads((run / "summary.json").read_text())
+    assert on_disk["counts"] == summary["counts"]
+    con = sqlite3.connect(run / "catalogue.sqlite")
+    assert con.execute("PRAGMA journal_mode").fetchone()[0] == "delete"  # self-contained once published
+    cols = [c[1] for c in con.execute("PRAGMA table_info(points)")]
+    assert {"p.blades[0].K", "p.blades[0].D", "p.subject.mass_kg"} <= set(cols)
+    row = con.execute('SELECT "p.blades[0].K", "p.subject.mass_kg" FROM points WHERE id = 23').fetchone()
+    assert row == (3.0e4, 72.0)
+    con.close()
+    resolved = tomllib.loads((run / "problem.toml").read_text())
+    again = scale.parse_scaled(resolved, file=run / "problem.toml")
+    assert [p.values for p in scale.expand_points(again.spec)] == [p.values for p in scale.expand_points(problem.spec)]
+
+
+def test_dask_local_cluster_gives_identical_results(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    problem = _problem(nk=4)
+    _, pool_run = scale.solve_study(problem, results_dir=tmp_path / "pool", workers=2)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        summary, dask_run = scale.solve_study(problem, results_dir=tmp_path / "dask",
+                                              scheduler=cluster.scheduler_address)
+    assert summary["backend"].startswith("tcp://127.0.0.1:") and summary["workers"] == 2
+    a, b = read_points(pool_run / "catalogue.sqlite"), read_points(dask_run / "catalogue.sqlite")
+    assert _results(a) == _results(b)
+    assert len({r.worker for r in b}) == 2  # both Dask workers took part
+
+
+def test_a_worker_that_dies_loses_only_its_own_point(tmp_path):
+    study = ('[study]\nmethod = "grid"\nchunk_size = 4\n[[study.parameters]]\npath = "blades[0].K"\n'
+             'values = [1.6e4, 1.7e4, 1.8e4, 1.9e4, 2.0e4, 2.1e4, 2.2e4, 2.3e4, 2.4e4, 2.5e4]\n'
+             '[[study.parameters]]\npath = "blades[0].D"\nvalues = [5.0, 50.0]')
+    problem = _problem(study)
+    evaluators = {"forward": _killing}
+    summary, run = scale.solve_study(problem, results_dir=tmp_path, workers=2, evaluators=evaluators)
+    recs = read_points(run / "catalogue.sqlite")
+    assert len(recs) == 20
+    crashed = [r for r in recs if r.status == "crashed"]
+    assert [r.parameters["blades[0].K"] for r in crashed] == [2.0e4, 2.0e4]
+    assert "worker died" in crashed[0].error
+    assert all(r.status == "ok" for r in recs if r.parameters["blades[0].K"] != 2.0e4)
+    assert summary["restarts"] >= 3 and summary["success"] is False
+    assert summary["counts"] == {"ok": 18, "crashed": 2}
+
+
+# ------------------------------------------------------------------------------------------
+# Interruption and resume
+# ------------------------------------------------------------------------------------------
+
+
+class _Stop(KeyboardInterrupt):
+    pass
+
+
+def test_interrupted_study_resumes_with_only_the_missing_points(tmp_path):
+    problem = _problem(nk=10)  # 60 points, in chunks of 3
+    _, ref = scale.solve_study(problem, results_dir=tmp_path / "ref", workers=2)
+
+    def stop_after_some(p):
+        if p.done >= 20:
+            raise _Stop
+
+    res = tmp_path / "res"
+    with pytest.raises(_Stop):
+        scale.solve_study(problem, results_dir=res, workers=2, progress=stop_after_some)
+    partial = scale.partial_folder(res, "kd_study")
+    kept = read_points(partial / "catalogue.sqlite")
+    assert 20 <= len(kept) < 60 and not (res / "kd_study").exists()
+    with pytest.raises(InputError, match="--resume"):
+        scale.solve_study(problem, results_dir=res, workers=2)
+    changed = _problem(nk=9)
+    with pytest.raises(InputError, match="different study"):
+        scale.solve_study(changed, results_dir=res, workers=2, resume=True)
+    summary, run = scale.solve_study(problem, results_dir=res, workers=2, resume=True)
+    assert summary["resumed_points"] == len(kept) and summary["evaluated_points"] == 60 - len(kept)
+    final = read_points(run / "catalogue.sqlite")
+    assert _results(final) == _results(read_points(ref / "catalogue.sqlite"))
+    assert {r.id: (r.worker, r.elapsed_s) for r in final if r.id in {k.id for k in kept}} == \
+        {k.id: (k.worker, k.elapsed_s) for k in kept}  # the finished points were kept, not redone
+
+
+def test_one_coordinator_per_study(tmp_path):
+    folder = scale._StudyFolder(tmp_path, "kd_study", overwrite=False, resume=False)
+    try:
+        with pytest.raises(InputError, match="another rspopt process"):
+            scale._StudyFolder(tmp_path, "kd_study", overwrite=False, resume=True)
+    finally:
+        folder.release()
+
+
+def test_trajectories_beside_the_catalogue(tmp_path):
+    study = ('[study]\nmethod = "grid"\nsave_trajectories = true\n[[study.parameters]]\npath = "blades[0].D"\n'
+             'values = [8.77, 2000.0]')
+    _, run = scale.solve_study(_problem(study), results_dir=tmp_path, workers=1)
+    recs = read_points(run / "catalogue.sqlite")
+    assert [r.status for r in recs] == ["ok", "fell"]
+    with np.load(run / "trajectories" / "0.npz") as tr:
+        x = tr["blade.com_x_m"]
+        assert x[0] == 0.0 and x[-1] == pytest.approx(100.0, abs=1e-6)  # the sprint reached the line
+    assert (run / "trajectories" / "1.npz").is_file()  # the fall is kept too, for inspection
+
+
+DRIVER = textwrap.dedent("""
+    import sys
+    from rspopt import scale
+    problem = scale.load_scaled(sys.argv[1])
+    scale.solve_study(problem, results_dir=sys.argv[2], workers=1, resume=True)
+""")
+
+
+def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path):
+    # 400 m races make each point a few ms, so that a 1-worker study lasts a few seconds.
+    study = GRID.replace("[study]", "[study]\nchunk_size = 3")
+    (tmp_path / "kd.toml").write_text(BASE.format(distance=400.0) + study.format(nk=80))
+    problem = scale.load_scaled(tmp_path / "kd.toml")
+    total = problem.spec.n_points
+    res = tmp_path / "res"
+    catalogue = scale.partial_folder(res, "kd_study") / "catalogue.sqlite"
+    target = random.Random().randint(15, total // 2)
+    proc = subprocess.Popen([sys.executable, "-c", DRIVER, str(tmp_path / "kd.toml"), str(res)],
+                            start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    committed = 0
+    try:
+        deadline = time.monotonic() + 60
+        while committed < target and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.01)
+            if catalogue.is_file():
+                try:
+                    committed = len(read_points(catalogue))
+                except (InputError, sqlite3.DatabaseError):
+                    committed = 0  # the tables are being created
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the coordinator and its worker, at once
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.read().decode()
+    kept = read_points(catalogue)
+    assert target <= len(kept) < total, (target, len(kept), total)
+    summary, run = scale.solve_study(problem, results_dir=res, workers=2, resume=True)
+    assert summary["resumed_points"] == len(kept)
+    final = read_points(run / "catalogue.sqlite")
+    _, ref = scale.solve_study(problem, results_dir=tmp_path / "ref", workers=2)
+    assert _results(final) == _results(read_points(ref / "catalogue.sqlite"))
+    assert [(k.id, k.worker) for k in kept] == [(r.id, r.worker) for r in final if r.id in {k.id for k in kept}]
