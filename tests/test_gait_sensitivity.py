@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -59,6 +61,24 @@ def test_toy_active_bound_freezes_that_variable():
         fd_f, fd_x = finite_difference_sensitivity(solver, sol, i, relative_step=1e-5)
         assert sens.df_dp[i] == pytest.approx(fd_f, rel=1e-5, abs=1e-8)
         np.testing.assert_allclose(sens.dx_dp[:, i], fd_x, rtol=1e-5, atol=1e-7)
+
+
+def test_bound_sensitivities_match_resolving_with_moved_bounds():
+    nlp = _toy()
+    p0 = [0.0, 0.5, 1.5]
+    sol = ParametricSolver(nlp).solve(p0).require_success()
+    sens = optimum_sensitivity(nlp, sol, bounds=[("x", 0), ("x", 1)])
+    h = 1e-5
+    moved = [ParametricSolver(dataclasses.replace(nlp, lbx=np.array([0.5 + s, -np.inf]))).solve(p0).require_success()
+             for s in (h, -h)]
+    assert sens.df_dbound_x[0] == pytest.approx((moved[0].f - moved[1].f) / (2 * h), rel=1e-6)
+    np.testing.assert_allclose(sens.dx_dbounds[:, 0], (moved[0].x - moved[1].x) / (2 * h), atol=1e-6)
+    np.testing.assert_allclose(sens.dx_dbounds[:, 1], 0.0)  # x2 has no active bound
+    # A row's bound and a parameter that shifts the row by the same amount are the same thing.
+    sol = ParametricSolver(nlp).solve([2.0, 1.0, 1.5]).require_success()
+    sens = optimum_sensitivity(nlp, sol, bounds=[("g", 0)])
+    assert sens.df_dbound_g[0] == pytest.approx(sens.df_dp[2], rel=1e-7)
+    np.testing.assert_allclose(sens.dx_dbounds[:, 0], sens.dx_dp[:, 2], rtol=1e-7)
 
 
 def test_weakly_active_row_is_reported():

@@ -194,6 +194,11 @@ class NLPSensitivity:
         The same by the chain rule through ``dx/dp``: agreement with ``df_dp`` checks the KKT solve.
     dx_dp:
         ``(n_x, n_p)`` derivative of the optimal decision variables.
+    df_dbound_g, df_dbound_x:
+        Derivative of the optimal objective with respect to the bound each row of ``g`` and each
+        variable sits on (``-lambda`` where active, 0 elsewhere).
+    dx_dbounds:
+        ``(n_x, len(bounds))`` derivative of ``x*`` with respect to the requested bounds.
     active_constraints, active_bounds:
         Indices of the active rows of ``g`` and of the active variable bounds.
     weakly_active:
@@ -208,6 +213,9 @@ class NLPSensitivity:
     df_dp: np.ndarray
     df_dp_chain: np.ndarray
     dx_dp: np.ndarray = field(repr=False)
+    df_dbound_g: np.ndarray = field(repr=False)
+    df_dbound_x: np.ndarray = field(repr=False)
+    dx_dbounds: np.ndarray = field(repr=False)
     active_constraints: np.ndarray = field(repr=False)
     active_bounds: np.ndarray = field(repr=False)
     weakly_active: np.ndarray = field(repr=False)
@@ -237,6 +245,7 @@ def optimum_sensitivity(
     multiplier_tol: float = 1e-9,
     primal_tol: float = 1e-6,
     weak_tol: float = 1e-4,
+    bounds: Sequence[tuple[str, int]] = (),
 ) -> NLPSensitivity:
     """Parametric sensitivities of a (successful) solution, with active-set handling.
 
@@ -252,6 +261,9 @@ def optimum_sensitivity(
         Distance to a bound below which a row or variable counts as on it.
     weak_tol:
         A row on its bound with a multiplier below this is reported as weakly active.
+    bounds:
+        ``(kind, index)`` pairs (``"g"`` for a row of ``g``, ``"x"`` for a variable) whose
+        *active* bound to differentiate ``x*`` by (columns of ``dx_dbounds``; zero if inactive).
 
     Examples
     --------
@@ -284,17 +296,37 @@ def optimum_sensitivity(
     A = sp.bmat([[JA], [E]], format="csc") if (act_g.size + act_x.size) else sp.csc_matrix((0, nx))
     K = sp.bmat([[H, A.T], [A, None]], format="csc") if A.shape[0] else H.tocsc()
     rhs = -np.vstack([Hxp.toarray(), Jp[act_g, :].toarray(), np.zeros((act_x.size, npar))])
+    # Moving the bound an active row or variable sits on moves that row's right-hand side.
+    extra = []
+    for kind, idx in bounds:
+        col = np.zeros(rhs.shape[0])
+        rows = act_g if kind == "g" else act_x
+        if kind not in ("g", "x"):
+            raise InputError('bound kind must be "g" or "x"', field="bounds", value=kind)
+        hit = np.nonzero(rows == idx)[0]
+        if hit.size:
+            col[nx + (0 if kind == "g" else act_g.size) + hit[0]] = 1.0
+        extra.append(col)
+    if extra:
+        rhs = np.column_stack([rhs, *extra])
     try:
         sol = spla.splu(K).solve(rhs)
     except RuntimeError as err:
         raise SolverFailure("singular KKT matrix", "the active constraints are degenerate at the solution "
                             f"(LICQ or second-order sufficiency fails): {err}") from None
     res = np.linalg.norm(K @ sol - rhs) / max(np.linalg.norm(rhs), 1e-300)
-    dx = sol[:nx, :]
+    dx = sol[:nx, :npar]
+    dx_db = sol[:nx, npar:]
     df_env = np.array(glp).ravel()
+    # Envelope theorem for bounds: d f*/d b = -lambda for the bound a row or variable sits on.
+    df_dbg = np.zeros(lam_g.size)
+    df_dbg[act_g] = -lam_g[act_g]
+    df_dbx = np.zeros(lam_x.size)
+    df_dbx[act_x] = -lam_x[act_x]
     df_chain = np.array(gfp).ravel() + np.array(gfx).ravel() @ dx
     return NLPSensitivity(
         p=p.copy(), f=solution.f, df_dp=df_env, df_dp_chain=df_chain, dx_dp=dx,
+        df_dbound_g=df_dbg, df_dbound_x=df_dbx, dx_dbounds=dx_db,
         active_constraints=act_g, active_bounds=act_x, weakly_active=weak, kkt_residual=float(res),
     )
 
