@@ -69,8 +69,7 @@ from scipy.signal import butter, savgol_filter, sosfiltfilt
 
 from .errors import InputError
 from .params import GRAVITY_M_PER_S2
-from .stance import Stance
-from .synthetic import leg_axis_force
+from .stance import Stance, leg_axis_force
 from .tomlcheck import REQUIRED
 from .tomlcheck import Table as TomlTable
 
@@ -388,13 +387,14 @@ class ComFromMarkers:
     cutoff_hz:
         Cut-off of the low-pass applied to the marker COM before resampling: a 2nd-order
         Butterworth run forwards and backwards (``scipy.signal.sosfiltfilt``), i.e. 4th order and
-        zero lag, -6 dB at the cut-off. 10 Hz keeps the stride harmonics of running COM motion
-        and removes marker jitter.
+        zero lag, -6 dB at the cut-off. 20 Hz keeps the harmonics of a sprint's short stances
+        (10 Hz biased the identified K by +2-4 % on synthetic sprint data with a known truth)
+        and still removes marker jitter.
     """
 
     names: tuple[str, ...]
     weights: tuple[float, ...] | None = None
-    cutoff_hz: float = 10.0
+    cutoff_hz: float = 20.0
 
     def __post_init__(self) -> None:
         names = (self.names,) if isinstance(self.names, str) else tuple(self.names)

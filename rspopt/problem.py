@@ -33,6 +33,7 @@ import numpy as np
 
 from .errors import InputError
 from .identify import IdentifyBounds
+from .measured import MeasuredSource
 from .params import Biped, LegParams, Subject, paper_subject, table1
 from .simulate import InitialState, SimulationSettings
 from .synthetic import SyntheticConfig
@@ -109,10 +110,11 @@ class ForwardStudy:
 
 @dataclass(frozen=True)
 class IdentifyStudy:
-    """Eq. 1 identification on a synthetic dataset made from known legs (recovered vs true).
+    """Eq. 1 identification, on measured data or on a synthetic dataset with a known truth.
 
-    Sections: ``[legs]`` are the *true* legs (the ``recording`` key of ``[synthetic]`` is then
-    only a default); ``[synthetic]`` (fields of :class:`rspopt.synthetic.SyntheticConfig`: noise,
+    Sections: either ``[measured]`` (a lab trial: see :class:`rspopt.measured.MeasuredSource`;
+    no ``[legs]`` needed) or ``[synthetic]`` with ``[legs]`` as the *true* legs (the
+    ``recording`` key of ``[synthetic]`` is then only a default); ``[synthetic]`` (fields of :class:`rspopt.synthetic.SyntheticConfig`: noise,
     mismatch, rates, seed), ``[identify]`` (``bootstrap`` replicates, ``seed``, and
     ``[identify.bounds]`` with ``L0``, ``K``, ``D`` as ``[lower, upper]``).
     """
@@ -120,8 +122,9 @@ class IdentifyStudy:
     name: str
     description: str
     subject: Subject
-    biped: Biped
-    synthetic: SyntheticConfig
+    biped: Biped | None
+    synthetic: SyntheticConfig | None
+    measured: MeasuredSource | None
     bootstrap: int
     seed: int
     bounds: IdentifyBounds
@@ -190,8 +193,8 @@ def _leg_dict(leg: LegParams) -> dict:
     return leg.as_dict()
 
 
-def _resolved_common(name: str, kind: str, description: str, subject: Subject, biped: Biped) -> dict:
-    return {
+def _resolved_common(name: str, kind: str, description: str, subject: Subject, biped: Biped | None) -> dict:
+    out = {
         "name": name,
         "kind": kind,
         "description": description,
@@ -201,8 +204,10 @@ def _resolved_common(name: str, kind: str, description: str, subject: Subject, b
             "prosthetic_side": subject.prosthetic_side or "none",
             "name": subject.name,
         },
-        "legs": {"prosthetic": _leg_dict(biped.prosthetic), "intact": _leg_dict(biped.intact)},
     }
+    if biped is not None:
+        out["legs"] = {"prosthetic": _leg_dict(biped.prosthetic), "intact": _leg_dict(biped.intact)}
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -284,11 +289,19 @@ def _parse_forward(top: Table, name: str, description: str, subject: Subject, bi
                         top.file, resolved)
 
 
-def _parse_identify(top: Table, name: str, description: str, subject: Subject, biped: Biped) -> IdentifyStudy:
-    syn = top.table("synthetic", {})
-    for key in syn.raw:
-        syn.has(key)  # SyntheticConfig.from_mapping names unknown keys itself
-    synthetic = SyntheticConfig.from_mapping(syn.raw, file=top.file, prefix=syn.prefix)
+def _parse_identify(top: Table, name: str, description: str, subject: Subject, biped: Biped | None) -> IdentifyStudy:
+    synthetic = measured = None
+    if top.has("measured"):
+        if top.has("synthetic"):
+            raise top.error("synthetic", "give either [measured] or [synthetic], not both")
+        measured = MeasuredSource.from_table(top.table("measured").raw, file=top.file, prefix="measured")
+    else:
+        syn = top.table("synthetic", {})
+        for key in syn.raw:
+            syn.has(key)  # SyntheticConfig.from_mapping names unknown keys itself
+        synthetic = SyntheticConfig.from_mapping(syn.raw, file=top.file, prefix=syn.prefix)
+        if biped is None:
+            raise top.error("legs", "a synthetic identification needs the true [legs.prosthetic] and [legs.intact]")
     it = top.table("identify", {})
     bootstrap = it.int("bootstrap", 200, ge=0, le=100_000)
     seed = it.int("seed", 0, ge=0)
@@ -307,10 +320,19 @@ def _parse_identify(top: Table, name: str, description: str, subject: Subject, b
         raise InputError(err.reason, file=top.file, field=bt.path(key) if key else bt.prefix,
                          **({"value": err.value} if err.has_value else {})) from None
     resolved = _resolved_common(name, "identify", description, subject, biped)
-    resolved["synthetic"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(synthetic).items()}
+    if synthetic is not None:
+        resolved["synthetic"] = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(synthetic).items()}
+    else:
+        # Paths made absolute so the resolved problem solves again from the run folder.
+        raw = dict(top.raw["measured"])
+        for key in ("path", "kinematics_path", "trc_path"):
+            if key in raw:
+                raw[key] = str(getattr(measured, key))
+        resolved["measured"] = raw
     resolved["identify"] = {"bootstrap": bootstrap, "seed": seed,
                             "bounds": {"L0": list(bounds.L0_m), "K": list(bounds.K_n_per_m), "D": list(bounds.D_ns_per_m)}}
-    return IdentifyStudy(name, description, subject, biped, synthetic, bootstrap, seed, bounds, top.file, resolved)
+    return IdentifyStudy(name, description, subject, biped, synthetic, measured, bootstrap, seed, bounds, top.file,
+                         resolved)
 
 
 KINDS: dict[str, Callable[..., Any]] = {
@@ -330,7 +352,9 @@ def parse_problem(raw: dict, *, file: str | Path = "<problem>") -> Study:
     kind = top.str("kind", choices=sorted(KINDS))
     description = top.str("description", "")
     subject = parse_subject(top.table("subject", None))
-    biped = parse_biped(top, subject)
+    biped = parse_biped(top, subject) if top.has("legs") else None
+    if biped is None and kind != "identify":
+        raise top.error("legs", "missing required table [legs.prosthetic] / [legs.intact]")
     study = KINDS[kind](top, name, description, subject, biped)
     top.done()
     return study

@@ -12,7 +12,16 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["Stance"]
+__all__ = ["Stance", "leg_axis_force"]
+
+
+def leg_axis_force(com_m: np.ndarray, cop_m: np.ndarray, grf_n: np.ndarray) -> np.ndarray:
+    """Leg force signed like the model's F: minus the GRF projected on the unit vector COP -> COM, N.
+
+    Negative in compression. ``com_m``, ``cop_m`` and ``grf_n`` are ``(n, 2)`` (forward, up).
+    """
+    d = com_m - cop_m
+    return -np.sum(grf_n * d, axis=1) / np.hypot(d[:, 0], d[:, 1])
 
 
 @dataclass(frozen=True)

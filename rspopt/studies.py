@@ -135,48 +135,59 @@ def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = _qu
 
 
 def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = _quiet) -> dict:
-    """Eq. 1 identification on a synthetic dataset made from known legs: recovered vs true.
+    """Eq. 1 identification per leg, on measured stances or on synthetic ones with a known truth.
 
     Summary keys
     ------------
     legs : {leg: LegFit fields}
         Identified L0 (m), K (N/m), D (N s/m), H0 (m), theta0 (rad), bootstrap SD and 95 % CI,
         per-stance force error (%) mean and SD, Ipopt status, closed-form cross-check.
-    truth : {leg: {L0, K, D, H0, theta0}}
-        The legs the data were made from (before noise and model mismatch); H0 and theta0 are
-        the mean true touchdown state of the data.
+    truth : {leg: {L0, K, D, H0, theta0}} or null
+        Synthetic data only: the legs the data were made from (before noise and model
+        mismatch); H0 and theta0 are the mean true touchdown state of the data.
     recovered_vs_true : {leg: {param: relative error}}
-        (identified - true) / |true| for L0, K, D, H0, theta0.
+        Synthetic data only: (identified - true) / |true|.
     paper_force_error_pct : [mean, SD]
         What the paper reports for the Sprinter 1E90 recording, for comparison.
-    synthetic : the dataset's configuration.
+    data : {"source": "synthetic" | path, "n_stances": {leg: n}}
     """
-    progress(f"making {2 * study.synthetic.n_stances_per_leg} synthetic stances")
-    data = synthetic_dataset(study.synthetic, biped=study.biped)
-    progress("identifying L0, K, D per leg (Ipopt) with a bootstrap over stances")
-    fits = identify_legs(data.stances, bounds=study.bounds, bootstrap=study.bootstrap, seed=study.seed)
-    summary: dict = {"legs": {}, "truth": {}, "recovered_vs_true": {}, "messages": []}
+    truth_of = {}
+    if study.measured is not None:
+        progress(f"reading {study.measured.path}")
+        stances = study.measured.load()
+        source = str(study.measured.path)
+    else:
+        progress(f"making {2 * study.synthetic.n_stances_per_leg} synthetic stances")
+        data = synthetic_dataset(study.synthetic, biped=study.biped)
+        stances = list(data.stances)
+        source = "synthetic"
+        for leg in data.legs():
+            truth = study.biped.leg(leg).as_dict()
+            # The simulated gait lands at H0 only after a flight (lower when a liftoff ends below
+            # H0), so the truth of a measured touchdown is where the data really touched down.
+            truth["H0"], truth["theta0"] = data.realized_touchdown(leg)
+            truth_of[leg] = truth
+    progress(f"identifying L0, K, D per leg over {len(stances)} stances (Ipopt) with a bootstrap over stances")
+    fits = identify_legs(stances, bounds=study.bounds, bootstrap=study.bootstrap, seed=study.seed)
+    summary: dict = {"legs": {}, "truth": truth_of or None, "recovered_vs_true": {}, "messages": [],
+                     "data": {"source": source, "n_stances": {}}}
     for leg, fit in fits.items():
-        truth = study.biped.leg(leg).as_dict()
-        # The simulated gait lands at H0 only after a flight (lower when a liftoff ends below
-        # H0), so the truth of a measured touchdown is where the data really touched down.
-        truth["H0"], truth["theta0"] = data.realized_touchdown(leg)
         found = fit.as_dict()
         summary["legs"][leg] = found
-        summary["truth"][leg] = truth
-        summary["recovered_vs_true"][leg] = {k: (found[k] - v) / abs(v) for k, v in truth.items()}
+        if leg in truth_of:
+            summary["recovered_vs_true"][leg] = {k: (found[k] - v) / abs(v) for k, v in truth_of[leg].items()}
         if not fit.success:
             summary["messages"].append(f"{leg} leg: Ipopt did not converge ({fit.status})")
-        stances = data.stances_of(leg)
-        out.save_figure(plots.force_fit(stances, fit.L0, fit.K, fit.D,
+        mine = [s for s in stances if s.leg == leg]
+        summary["data"]["n_stances"][leg] = len(mine)
+        out.save_figure(plots.force_fit(mine, fit.L0, fit.K, fit.D,
                                         title=f"Eq. 1 fit, {leg} leg: K {fit.K / 1e3:.2f} kN/m, D {fit.D:.1f} N s/m, "
                                               f"L0 {fit.L0:.3f} m"),
                         f"force_fit_{leg}.png")
         out.write_npz(f"stances/{leg}.npz", **{
-            f"{i}_{name}": getattr(s, name) for i, s in enumerate(stances)
+            f"{i}_{name}": getattr(s, name) for i, s in enumerate(mine)
             for name in ("t_s", "length_m", "length_rate_m_per_s", "force_n", "com_m", "cop_m", "grf_n")})
     summary["paper_force_error_pct"] = list(table1()["sprinter_1e90"].paper_force_error_pct)
-    summary["synthetic"] = study.resolved["synthetic"]
     summary["success"] = all(f.success for f in fits.values())
     return summary
 

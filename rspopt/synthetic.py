@@ -27,7 +27,7 @@ trial would feed it:
    COP, as the SLIP has a point foot); the COM smoothed and differentiated with a GCV
    cubic smoothing spline (Woltring-style, :func:`smooth_com`) and evaluated at the force-plate
    samples of the contact; L and dL/dt from :func:`rspopt.dynamics.stance_terms`; the leg-axis
-   force from the measured GRF (:func:`leg_axis_force`). Identification therefore runs at the
+   force from the measured GRF (:func:`rspopt.stance.leg_axis_force`). Identification therefore runs at the
    force-plate rate.
 
 The result holds the measured :class:`~rspopt.stance.Stance` objects and, for every one, the
@@ -48,7 +48,7 @@ from . import dynamics
 from .errors import InputError
 from .params import GRAVITY_M_PER_S2, Biped, paper_subject, table1_recording
 from .simulate import InitialState, SimulationSettings, simulate_sprint
-from .stance import Stance
+from .stance import Stance, leg_axis_force
 
 __all__ = [
     "SyntheticConfig",
@@ -58,7 +58,6 @@ __all__ = [
     "synthetic_dataset",
     "truth_biped",
     "smooth_com",
-    "leg_axis_force",
 ]
 
 
@@ -352,15 +351,6 @@ def smooth_com(
         pos[:, j] = spl(tau_eval) + slope * tau_eval + intercept
         vel[:, j] = (spl(tau_eval, 1) + slope) / dt
     return pos, vel
-
-
-def leg_axis_force(com_m: np.ndarray, cop_m: np.ndarray, grf_n: np.ndarray) -> np.ndarray:
-    """Leg force signed like the model's F: minus the GRF projected on the unit vector COP -> COM, N.
-
-    Negative in compression. ``com_m``, ``cop_m`` and ``grf_n`` are ``(n, 2)`` (forward, up).
-    """
-    d = com_m - cop_m
-    return -np.sum(grf_n * d, axis=1) / np.hypot(d[:, 0], d[:, 1])
 
 
 # --------------------------------------------------------------------------------------------

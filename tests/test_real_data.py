@@ -16,6 +16,7 @@ stance counts, and a converged Eq. 1 fit with a force error like the paper's (~1
 
 from __future__ import annotations
 
+import json
 import tomllib
 from pathlib import Path
 
@@ -234,3 +235,37 @@ def test_opensim_stances_and_identification(opensim):
             assert fit.force_error_pct_mean < 15.0
         assert ff.K == pytest.approx(fp.K, rel=0.15)  # one stance per leg: looser than Fukuchi
         assert ff.L0 == pytest.approx(fp.L0, abs=0.02)
+
+
+def test_identify_problem_on_a_real_file_through_the_command_line(shared_data, tmp_path):
+    # A user's route: a problem file with [measured] pointing at a lab file (Fukuchi et al. 2017,
+    # CC BY 4.0), solved by the command line into a run folder.
+    from rspopt.cli import main
+
+    c3d = shared_data / "fukuchi2017-rbds001" / "RBDS001runT35.c3d"
+    problem = tmp_path / "fukuchi_identify.toml"
+    problem.write_text(f"""
+name = "fukuchi_identify"
+kind = "identify"
+[subject]
+mass_kg = 62.0
+height_m = 1.81
+prosthetic_side = "none"
+[measured]
+path = "{c3d}"
+belt_speed_m_per_s = 3.5
+[measured.com]
+markers = ["L.ASIS", "R.ASIS", "L.PSIS", "R.PSIS"]
+[measured.legs]
+foot_markers = {{ right = ["R.Heel.Bottom", "R.MT1"], left = ["L.Heel.Bottom", "L.MT1"] }}
+[identify]
+bootstrap = 50
+""")
+    assert main(["solve", str(problem), "--results-dir", str(tmp_path / "res"), "--quiet"]) == 0
+    summary = json.loads((tmp_path / "res" / "fukuchi_identify" / "summary.json").read_text())
+    assert summary["truth"] is None and summary["data"]["n_stances"]["right"] > 30
+    for leg in ("right", "left"):
+        fit = summary["legs"][leg]
+        assert fit["status"] == "Solve_Succeeded"
+        assert 8e3 < fit["K"] < 15e3 and 1.0 < fit["L0"] < 1.25
+        assert 5 < fit["force_error_pct_mean"] < 20

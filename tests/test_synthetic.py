@@ -11,9 +11,9 @@ import pytest
 from rspopt.errors import InputError
 from rspopt.params import GRAVITY_M_PER_S2, Biped
 from rspopt.simulate import SimulationSettings, simulate_sprint
+from rspopt.stance import leg_axis_force
 from rspopt.synthetic import (
     SyntheticConfig,
-    leg_axis_force,
     smooth_com,
     synthetic_dataset,
     truth_biped,
