@@ -38,7 +38,7 @@ import re
 import struct
 import tempfile
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence, Union
 
@@ -567,25 +567,17 @@ def _summarise(v: Any) -> str:
     if isinstance(v, Mapping):
         return "; ".join(f"{k}: {_summarise(x)}" for k, x in v.items()) or "-"
     if isinstance(v, list):
-        flat: list[Any] = []
-        shape = [len(v)]
-        if v and all(isinstance(x, list) for x in v):
-            shape.append(max(len(x) for x in v))
-            for x in v:
-                flat.extend(x)
-        else:
-            flat = list(v)
+        nested = bool(v) and all(isinstance(x, list) for x in v)
+        flat = [y for x in v for y in x] if nested else list(v)
         if not flat:
             return "(empty)"
+        if not nested and len(flat) <= 6 and all(_is_scalar(x) for x in flat):
+            return ", ".join(fmt(x) for x in flat)
         if not all(_is_scalar(x) and not isinstance(x, str) for x in flat):
-            if len(shape) == 1 and len(flat) <= 6 and all(_is_scalar(x) for x in flat):
-                return ", ".join(fmt(x) for x in flat)
             return f"{len(v)} items"
         nums = [f for f in (_finite(x) for x in flat) if f is not None]
         missing = len(flat) - len(nums)
-        if len(shape) == 1 and len(flat) <= 6:
-            return ", ".join(fmt(x) for x in flat)
-        dims = " x ".join(str(s) for s in shape)
+        dims = f"{len(v)} x {max(len(x) for x in v)}" if nested else f"{len(v)}"
         if not nums:
             return f"{dims} values, all missing"
         text = f"{dims} values, {fmt(min(nums))} .. {fmt(max(nums))}"
@@ -649,10 +641,8 @@ def generic_sections(data: RunData, *, skip: Iterable[str] = ()) -> list[Section
             blocks.append(table)
     if scalars:
         blocks.append(Table(("", "value"), tuple((k, _summarise(v)) for k, v in scalars), caption="Values"))
-    for k, v in items:
-        if (k, v) in scalars:
-            continue
-        blocks.append(_value_table(k, v))
+    shown = {k for k, _ in scalars}
+    blocks += [_value_table(k, v) for k, v in items if k not in shown]
     return [Section("Summary values", tuple(blocks))] if blocks else []
 
 
