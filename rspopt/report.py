@@ -1000,6 +1000,8 @@ def _caption_from_name(path: str) -> str:
     return stem.replace("_", " ").strip().capitalize() + "."
 
 
+_LOG_TAIL_LINES = 40
+
 #: What the files of a run folder hold, by glob pattern (first match wins).
 _FILE_ROLES = (
     ("trajectories/*.csv", "COM path, leg force and contact point per simulator sample"),
@@ -1030,7 +1032,8 @@ def _files_table(data: RunData) -> Table:
 
 def report_sections(data: RunData) -> list[Section]:
     """All sections of a report after the banner: the kind's renderer, figures no renderer placed,
-    the problem as solved and the full summary (both collapsed)."""
+    then, collapsed: the problem as solved, the end of every ``*.log`` (solver logs), the list of
+    files and the full summary."""
     kind = str(data.summary.get("kind", ""))
     renderer = RENDERERS.get(kind)
     sections = renderer(data) if renderer else generic_sections(data)
@@ -1041,6 +1044,12 @@ def report_sections(data: RunData) -> list[Section]:
     tail: list[Block] = []
     if data.problem_text:
         tail.append(Details("problem.toml (the problem as solved, all defaults filled in)", (Code(data.problem_text, "toml"),)))
+    for log in sorted(data.run_dir.rglob("*.log")):
+        # Solver logs (Ipopt's): the end says how the solve finished, which is what a reader needs.
+        lines = log.read_text(errors="replace").splitlines()
+        rel = log.relative_to(data.run_dir).as_posix()
+        tail.append(Details(f"{rel} (last {min(len(lines), _LOG_TAIL_LINES)} of {len(lines)} lines)",
+                            (Code("\n".join(lines[-_LOG_TAIL_LINES:])),)))
     tail.append(Details("Files in the run folder", (_files_table(data),)))
     if renderer:
         full = generic_sections(data)

@@ -297,6 +297,15 @@ def test_figures_that_no_renderer_placed_still_appear(forward_run, tmp_path):
     assert "![Fig. 7: hip torque.](figs/fig7_hip_torque.png)" in md
 
 
+def test_a_solver_log_shows_its_end(tmp_path):
+    run = _identify_run(tmp_path)
+    lines = [f"iter {i:3d}  objective {1e3 / (i + 1):.3e}" for i in range(100)] + ["EXIT: Optimal Solution Found."]
+    (run / "ipopt.log").write_text("\n".join(lines) + "\n")
+    md = rp.build_report(run, formats=("md",)).markdown.read_text()
+    assert "ipopt.log (last 40 of 101 lines)" in md and "EXIT: Optimal Solution Found." in md
+    assert "iter  61" in md and "iter  60" not in md
+
+
 def test_an_exported_animation_is_embedded_as_gif(forward_run, tmp_path):
     from PIL import Image
 
