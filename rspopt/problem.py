@@ -48,6 +48,7 @@ __all__ = [
     "KINDS",
     "load_problem",
     "parse_problem",
+    "read_toml",
 ]
 
 _NAME = re.compile(r"^[A-Za-z0-9_-]+$")
@@ -360,16 +361,20 @@ def parse_problem(raw: dict, *, file: str | Path = "<problem>") -> Study:
     return study
 
 
-def load_problem(path: str | Path) -> Study:
-    """Read and validate a problem file; errors name the file, the field and the value."""
+def read_toml(path: str | Path) -> dict:
+    """Read a TOML file; a missing, undecodable or malformed file is an :class:`InputError`."""
     path = Path(path)
     if not path.is_file():
         raise InputError("no such problem file", file=path)
     try:
         with path.open("rb") as fh:
-            raw = tomllib.load(fh)
+            return tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"not valid TOML: {err}", file=path) from None
     except UnicodeDecodeError:
         raise InputError("not a text (UTF-8) file", file=path) from None
-    return parse_problem(raw, file=path)
+
+
+def load_problem(path: str | Path) -> Study:
+    """Read and validate a problem file; errors name the file, the field and the value."""
+    return parse_problem(read_toml(path), file=Path(path))
