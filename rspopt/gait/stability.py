@@ -29,7 +29,7 @@ from .transcription import GaitTranscription
 
 __all__ = ["FloquetResult", "floquet_multipliers", "ContinuationResult", "continuation"]
 
-_DYNAMICS = ("continuity", "touchdown_height", "liftoff_force")
+_DYNAMICS = ("continuity", "touchdown_height", "liftoff_force", "foot_placement")
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def floquet_multipliers(
     sl = nlp.variable_slices()
     s0, s_end = sl["S:0"].start, sl[f"S:{sum(p.n_intervals for p in problem.schedule.phases)}"].start
     u = [s0 + 2, s0 + 3]  # (vx0, vy0): the section coordinates
-    w = [k for name, s in sl.items() if name.startswith(("S:", "T:")) for k in range(s.start, s.stop)
+    w = [k for name, s in sl.items() if name.startswith(("S:", "T:", "cop:")) for k in range(s.start, s.stop)
          if k not in (s0, s0 + 2, s0 + 3)]  # x0 is fixed by translation invariance
     Jw, Ju = J[np.ix_(rows, w)], J[np.ix_(rows, u)]
     if Jw.shape[0] != Jw.shape[1]:

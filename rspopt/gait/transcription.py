@@ -156,6 +156,10 @@ class GaitTranscription:
         T = [X.add(f"T:{i}") for i in range(len(sch.phases))]
         n_nodes = sum(p.n_intervals for p in sch.phases) + 1
         S = [X.add(f"S:{k}", 4) for k in range(n_nodes)]
+        # The foot position of each stance is a variable of its own (tied to the touchdown rule by
+        # one equality), so that the shooting intervals depend on (cop, K, D, T) only: fewer
+        # coupled variables per interval make the exact Hessian much cheaper.
+        foot = {i: X.add(f"cop:{i}") for i, ph in enumerate(sch.phases) if ph.kind == "stance"}
 
         rows: list[ca.SX] = []
         self._rows: list[tuple[str, slice]] = []
@@ -181,7 +185,8 @@ class GaitTranscription:
             self._node_phase.append((i, k, k + N))
             if ph.kind == "stance":
                 leg = ph.leg
-                cop = S[k][0] + h[leg] / ca.tan(th[leg])  # the paper's foot placement
+                cop = foot[i]
+                con("foot_placement", cop - (S[k][0] + h[leg] / ca.tan(th[leg])))  # the paper's rule
                 cops.append(cop)
                 p_st = ca.vertcat(cop, L0[leg], K[leg], D[leg], m, g)
                 _, F_td, _ = rhs(S[k], p_st)
@@ -411,6 +416,7 @@ class GaitTranscription:
                 Ts = min(max(Ts, ph.min_duration_s), ph.max_duration_s)
                 put(f"T:{i}", Ts)
                 cop = s[0] + leg.H0 / math.tan(leg.theta0)
+                put(f"cop:{i}", cop)
                 p_st = [cop, leg.L0, leg.K, leg.D, b.mass_kg, g]
                 put(f"S:{k}", s)
                 for j in range(N):
