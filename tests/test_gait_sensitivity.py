@@ -119,3 +119,40 @@ def test_sprint_codesign_sensitivity_matches_central_differences(sprint_optimum,
     k, d = sol.nlp.index_K, sol.nlp.index_D
     assert sens.dx_dp[k, i] == pytest.approx(fd_x[k], rel=1e-4)
     assert sens.dx_dp[d, i] == pytest.approx(fd_x[d], rel=1e-4)
+
+
+def test_periodic_codesign_sensitivity_matches_central_differences():
+    # The same generic machinery on the steady-running co-design NLP of rspopt.gait.periodic.
+    from rspopt.gait.periodic import default_codesign_problem, solve_codesign
+    from rspopt.gait.transcription import GaitTranscription
+
+    prob = default_codesign_problem()
+    tr = GaitTranscription(prob.gait.schedule)
+    sol = solve_codesign(prob, transcription=tr).require_success()
+    sym = tr.nlp
+    nlp = ParametricNLP(sym["x"], sym["p"], sym["f"], sym["g"], *tr.bounds(prob.gait, prob.design), x0=sol.x)
+    p0 = tr.parameters(prob.gait, prob.design)
+    solver = ParametricSolver(nlp, warm_start=True)
+    tight = solver.solve(p0, x0=sol.x, lam_g0=sol.lam_g, lam_x0=sol.lam_x).require_success()
+    k = tr.variable_slices()["K:prosthetic"].start
+    k_int = tr.variable_slices()["K:intact"].start  # fixed by its bounds: a bound sensitivity
+    sens = optimum_sensitivity(nlp, tight, bounds=[("x", k_int)])
+    # Locate the body mass and the loss factor in p through the public parameter builder.
+    heavier = prob.gait.with_(biped=dataclasses.replace(prob.gait.biped, mass_kg=prob.gait.biped.mass_kg + 1.0))
+    i_mass = int(np.flatnonzero(tr.parameters(heavier, prob.design) != p0)[0])
+    lossier = dataclasses.replace(prob.design, loss_factor=2 * prob.design.loss_factor)
+    i_eta = int(np.flatnonzero(tr.parameters(prob.gait, lossier) != p0)[0])
+    for i in (i_mass, i_eta):
+        fd_f, fd_x = finite_difference_sensitivity(solver, tight, i)
+        assert sens.df_dp[i] == pytest.approx(fd_f, rel=1e-4)
+        assert sens.dx_dp[k, i] == pytest.approx(fd_x[k], rel=1e-4)
+    h = 1e-4 * nlp.lbx[k_int]
+    moved = []
+    for s in (h, -h):
+        lbx, ubx = nlp.lbx.copy(), nlp.ubx.copy()
+        lbx[k_int] += s
+        ubx[k_int] += s
+        moved.append(ParametricSolver(dataclasses.replace(nlp, lbx=lbx, ubx=ubx), warm_start=True)
+                     .solve(p0, x0=tight.x, lam_g0=tight.lam_g, lam_x0=tight.lam_x).require_success())
+    assert sens.df_dbound_x[k_int] == pytest.approx((moved[0].f - moved[1].f) / (2 * h), rel=1e-4)
+    assert sens.dx_dbounds[k, 0] == pytest.approx((moved[0].x[k] - moved[1].x[k]) / (2 * h), rel=1e-4)
