@@ -907,72 +907,107 @@ def forward_sections(data: RunData) -> list[Section]:
 # --------------------------------------------------------------------------------------------
 
 _PARAMS = (("L0", "L0 (m)", 3, 1.0), ("K", "K (kN/m)", 2, 1e-3), ("D", "D (N s/m)", 1, 1.0))
+_CONTROL = (("H0", "H0 (m)", 3, 1.0), ("theta0", "theta0 (rad)", 3, 1.0))
 
 
-def _paper_force_error(leg: str) -> str:
-    """The paper's force-fit error to compare a leg with: its blade's when named, else the Sprinter's."""
+def _paper_force_error(summary: Mapping[str, Any], leg: str) -> str:
+    """The paper's force-fit error to compare a leg with: the summary's, else its blade's by name."""
+    given = summary.get("paper_force_error_pct")
+    if isinstance(given, list) and len(given) == 2 and all(_finite(x) is not None for x in given):
+        return f"{fmt(given[0], 1)} ± {fmt(given[1], 1)} (Sprinter 1E90)"
     for key, (m, sd) in _PAPER_FORCE_ERROR_PCT.items():
         if key in leg.lower():
             return f"{m} ± {sd} ({'Xtreme' if key == 'xtreme' else 'Sprinter 1E90'})"
     return "10.4 ± 6.5 (Sprinter 1E90)"
 
 
-def identify_sections(data: RunData) -> list[Section]:
-    """Sections of an identification run: recovered vs true L0, K, D per leg and the force fit.
+def _leg_rows(fit: Mapping[str, Any], true: Mapping[str, Any]) -> tuple[list[tuple[str, ...]], list[str]]:
+    """Rows of one leg's parameter table and the names whose truth lies outside the interval."""
+    rows, outside = [], []
+    for params, per_stance in ((_PARAMS, False), (_CONTROL, True)):
+        for key, header, dec, scale in params:
+            est, tv = _finite(fit.get(key)), _finite(_dig(true, key))
+            # Both layouts: nested ``sd: {K: ..}, ci: {K: [lo, hi]}`` and LegFit's flat ``K_sd``, ``K_ci``.
+            sd = _dig(fit, "sd", key, default=fit.get(f"{key}_sd"))
+            ci = _dig(fit, "ci", key, default=fit.get(f"{key}_ci"))
+            lo, hi = _finite(_dig(ci, 0)), _finite(_dig(ci, 1))
+            if est is None and sd is None and tv is None and per_stance:
+                continue  # a summary without the touchdown control: leave the rows out
+            err = "-" if est is None or tv is None or tv == 0 else f"{100 * (est - tv) / abs(tv):+.1f}"
+            inside = "-" if None in (lo, hi, tv) else ("yes" if lo <= tv <= hi else "no")
+            if inside == "no":
+                outside.append(key)
+            rows.append((header, fmt(est, dec, scale=scale),
+                         fmt(sd, dec + 1, scale=scale),
+                         "-" if lo is None or hi is None else f"{fmt(lo, dec, scale=scale)} .. {fmt(hi, dec, scale=scale)}",
+                         fmt(tv, dec, scale=scale), err, inside))
+    return rows, outside
 
-    Reads ``legs: {leg: {L0, K, D, sd: {..}, ci: {L0: [lo, hi], ..}, force_error_pct_mean,
-    force_error_pct_sd, status, iterations}}`` and ``truth: {leg: {L0, K, D}}``; every key may be
-    missing (its cell shows ``-``). The force-fit error is shown against the paper's
-    10.4 ± 6.5 % (Sprinter 1E90) and 18.3 ± 14.0 % (Xtreme).
+
+def identify_sections(data: RunData) -> list[Section]:
+    """Sections of an identification run: recovered vs true legs, the force fit, its checks.
+
+    Reads ``legs: {leg: LegFit fields}`` (L0, K, D, H0, theta0; ``K_sd``/``K_ci`` or nested
+    ``sd``/``ci``; ``force_error_pct_mean``/``_sd``; ``status``, ``iterations``,
+    ``closed_form_agrees``, ``bounds_active``, ``n_stances``), ``truth: {leg: {...}}`` (synthetic
+    data only), ``paper_force_error_pct`` and ``data.source``; every key may be missing (its cell
+    shows ``-``). Each leg's ``force_fit_<leg>.png`` is shown beside its table. The force-fit
+    error is compared with the paper's 10.4 ± 6.5 % (Sprinter 1E90; 18.3 ± 14.0 % Xtreme).
     """
     s = data.summary
     legs = s.get("legs") if isinstance(s.get("legs"), Mapping) else {}
     truth = s.get("truth") if isinstance(s.get("truth"), Mapping) else {}
-    sections: list[Section] = []
-    findings = []
-    param_blocks: list[Block] = []
-    for leg, fit in legs.items():
-        fit = fit if isinstance(fit, Mapping) else {}
-        rows, outside = [], []
-        for key, header, dec, scale in _PARAMS:
-            est, true = _finite(fit.get(key)), _finite(_dig(truth, leg, key))
-            # Both layouts: nested ``sd: {K: ..}, ci: {K: [lo, hi]}`` and flat ``K_sd``, ``K_ci``.
-            sd = _dig(fit, "sd", key, default=fit.get(f"{key}_sd"))
-            ci = _dig(fit, "ci", key, default=fit.get(f"{key}_ci"))
-            lo, hi = _finite(_dig(ci, 0)), _finite(_dig(ci, 1))
-            err = "-" if est is None or true is None or true == 0 else f"{100 * (est - true) / abs(true):+.1f}"
-            inside = "-" if None in (lo, hi, true) else ("yes" if lo <= true <= hi else "no")
-            rows.append((header, fmt(est, dec, scale=scale), fmt(sd, dec + 1, scale=scale),
-                         "-" if lo is None or hi is None else f"{fmt(lo, dec, scale=scale)} .. {fmt(hi, dec, scale=scale)}",
-                         fmt(true, dec, scale=scale), err, inside))
-            if inside == "no":
-                outside.append(key)
-        if outside:
-            findings.append(f"{leg}: the true {', '.join(outside)} {'lies' if len(outside) == 1 else 'lie'} outside "
-                            "the 95 % bootstrap interval (it spans the data's scatter, not a model mismatch).")
-        param_blocks.append(Table(("parameter", "recovered", "bootstrap SD", "95 % CI", "true", "error (%)", "true in CI"),
-                                  tuple(rows), caption=f"Leg '{leg}'"))
-    if legs:
-        sections.append(Section("Identified legs (Eq. 1)", tuple(param_blocks)))
+    if not legs:
+        return [Section("Findings", (Paragraph("The summary holds no identified legs."),))]
+    findings: list[str] = []
+    source = _dig(s, "data", "source")
+    if source:
+        counts = _dig(s, "data", "n_stances", default={}) or {}
+        n = ", ".join(f"{k} {v}" for k, v in counts.items()) if isinstance(counts, Mapping) else ""
+        findings.append(f"Data: {source}" + (f" (stances: {n})" if n else "") + "."
+                        + (" The true legs are known." if truth else " No truth: measured data."))
+    leg_blocks: list[Block] = []
     fe_rows = []
     for leg, fit in legs.items():
         fit = fit if isinstance(fit, Mapping) else {}
-        fe_rows.append((leg, _pm(fit.get("force_error_pct_mean"), fit.get("force_error_pct_sd")), _paper_force_error(leg),
-                        fmt(fit.get("n_stances")), fmt(fit.get("status"), missing="not reported"),
-                        fmt(fit.get("iterations"))))
+        rows, outside = _leg_rows(fit, _dig(truth, leg, default={}) or {})
         st = fit.get("status")
         if isinstance(st, str) and st.strip().lower() not in _CONVERGED:
             findings.insert(0, f"{leg}: Ipopt did not converge ({st}); its parameters are not an identification.")
+        if outside:
+            findings.append(f"{leg}: the true {', '.join(outside)} {'lies' if len(outside) == 1 else 'lie'} outside "
+                            "the 95 % bootstrap interval, which holds the scatter between stances, not a bias from "
+                            "model mismatch or measurement offsets.")
         m = _finite(fit.get("force_error_pct_mean"))
         if m is not None:
             findings.append(f"{leg}: force-fit error {_pm(fit.get('force_error_pct_mean'), fit.get('force_error_pct_sd'))} %; "
-                            f"paper: {_paper_force_error(leg).replace(' (', ' % (')}.")
-    if fe_rows:
-        sections.insert(0, Section("Findings", (Bullets(tuple(findings) or ("No leg was identified.",)),)))
-        sections.append(Section("Force fit", (Table(
-            ("leg", "force error, mean ± SD (%)", "paper (%)", "stances", "Ipopt status", "iterations"), tuple(fe_rows),
-            note="Force error per stance: RMS of F - (K (L - L0) + D dL/dt) over the stance divided by its peak |F|."),)))
-    return sections or [Section("Findings", (Paragraph("The summary holds no identified legs."),))]
+                            f"paper: {_paper_force_error(s, leg).replace(' (', ' % (')}.")
+        active = fit.get("bounds_active")
+        if isinstance(active, list) and active:
+            findings.append(f"{leg}: {', '.join(map(str, active))} at a bound of the fit: the bound, not the data, set it.")
+        if fit.get("closed_form_agrees") is False:
+            findings.append(f"{leg}: the Ipopt fit and the closed-form least squares disagree "
+                            f"(relative difference {fmt(fit.get('closed_form_rel_diff'))}).")
+        leg_blocks.append(Table(("parameter", "recovered", "SD", "95 % CI", "true", "error (%)", "true in CI"),
+                                tuple(rows), caption=f"Leg '{leg}'"))
+        fig = f"force_fit_{leg}.png"
+        if data.has_figure(fig):
+            leg_blocks.append(Figure(fig, f"Eq. 1 fit of the {leg} leg: the measured leg-axis force against "
+                                          "K (L - L0) + D dL/dt with the identified parameters."))
+        fe_rows.append((leg, _pm(fit.get("force_error_pct_mean"), fit.get("force_error_pct_sd")),
+                        _paper_force_error(s, leg), fmt(fit.get("n_stances")),
+                        fmt(fit.get("status"), missing="not reported"), fmt(fit.get("iterations")),
+                        fmt(fit.get("closed_form_agrees"), missing="n/a (a bound is active)")
+                        if "closed_form_agrees" in fit else "-"))
+    return [
+        Section("Findings", (Bullets(tuple(findings)),)),
+        Section("Identified legs (Eq. 1)", tuple(leg_blocks)),
+        Section("Force fit", (Table(
+            ("leg", "force error, mean ± SD (%)", "paper (%)", "stances", "Ipopt status", "iterations",
+             "closed form agrees"), tuple(fe_rows),
+            note="Force error per stance: RMS of F - (K (L - L0) + D dL/dt) over the stance divided by its peak |F|. "
+                 "SD: bootstrap over stances for L0, K, D; spread across stances for H0, theta0."),)),
+    ]
 
 
 RENDERERS: dict[str, Renderer] = {"forward": forward_sections, "identify": identify_sections}

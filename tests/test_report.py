@@ -27,6 +27,7 @@ from rspopt.errors import InputError
 
 REPO = Path(__file__).resolve().parents[1]
 FORWARD = REPO / "problems" / "paper_forward.toml"
+IDENTIFY = REPO / "problems" / "paper_identify.toml"
 
 # A word that would mean a missing number leaked into a cell or a sentence.
 LEAK = re.compile(r"(?<![\w.])(nan|NaN|None|null|inf)(?![\w.])")
@@ -38,6 +39,19 @@ def forward_run(tmp_path_factory) -> Path:
     res = tmp_path_factory.mktemp("results")
     assert main(["solve", str(FORWARD), "--results-dir", str(res), "--quiet"]) == 0
     return res / "paper_forward"
+
+
+@pytest.fixture(scope="module")
+def identify_run(tmp_path_factory) -> Path:
+    """The shipped paper_identify problem, smaller (4 stances per leg, 20 bootstrap replicates)."""
+    tmp = tmp_path_factory.mktemp("identify")
+    text = IDENTIFY.read_text()
+    for old, new in (("n_stances_per_leg = 10", "n_stances_per_leg = 4"), ("bootstrap = 200", "bootstrap = 20")):
+        assert old in text, old
+        text = text.replace(old, new)
+    (tmp / "p.toml").write_text(text)
+    assert main(["solve", str(tmp / "p.toml"), "--results-dir", str(tmp / "res"), "--quiet"]) == 0
+    return tmp / "res" / "paper_identify"
 
 
 def _copy_run(src: Path, dst: Path, **changes) -> Path:
@@ -243,6 +257,26 @@ def test_identify_report_compares_recovered_with_true_legs(tmp_path):
     assert ">OK<" in _body_before_first_section(page)
 
 
+def test_report_of_a_real_identification(identify_run):
+    summary = json.loads((identify_run / "summary.json").read_text())
+    page = rp.build_report(identify_run, formats=("html",)).html.read_text()
+    text = _visible_text(page)
+    assert not LEAK.search(text)
+    rows = _rows(page)
+    for leg, fit in summary["legs"].items():
+        true = summary["truth"][leg]
+        k_row = [f"{fit['K'] / 1e3:.2f}", f"{fit['K_sd'] / 1e3:.3f}",
+                 f"{fit['K_ci'][0] / 1e3:.2f} .. {fit['K_ci'][1] / 1e3:.2f}", f"{true['K'] / 1e3:.2f}",
+                 f"{100 * summary['recovered_vs_true'][leg]['K']:+.1f}"]
+        assert ["K (kN/m)"] + k_row == next(r for r in rows if r[:2] == ["K (kN/m)", k_row[0]])[:6]
+        # The leg's fit figure sits in the legs section, before the force-fit table.
+        fig = page.index(f"force_fit_{leg}.png")
+        assert page.index("<h2>Identified legs (Eq. 1)</h2>") < fig < page.index("<h2>Force fit</h2>")
+        assert [leg, f"{fit['force_error_pct_mean']:.1f} ± {fit['force_error_pct_sd']:.1f}",
+                "10.4 ± 6.5 (Sprinter 1E90)"] == next(r for r in rows if r and r[0] == leg)[:3]
+    assert "Data: synthetic" in text and ">OK<" in _body_before_first_section(page)
+
+
 def test_non_converged_solver_says_not_converged(tmp_path):
     run = _identify_run(tmp_path, status="Maximum_Iterations_Exceeded")
     paths = rp.build_report(run)
@@ -374,12 +408,17 @@ def _open_in_chromium(page: Path, tmp: Path) -> tuple[str, Path]:
     return (title.group(1) if title else ""), shot
 
 
-@pytest.mark.parametrize("which", ["forward", "failed_identify"])
-def test_report_opens_in_chromium_with_every_figure(which, forward_run, tmp_path):
-    run = forward_run if which == "forward" else _identify_run(tmp_path, status="Infeasible_Problem_Detected")
-    if which == "failed_identify":
-        shutil.copy(forward_run / "com_paths.png", run / "force_length_prosthetic.png")
+@pytest.mark.parametrize("which", ["forward", "non_converged_identify"])
+def test_report_opens_in_chromium_with_every_figure(which, forward_run, identify_run, tmp_path):
+    if which == "forward":
+        run = forward_run
+    else:  # the real identification, with one leg marked as Ipopt reports a failure
+        s = json.loads((identify_run / "summary.json").read_text())
+        s["legs"]["intact"]["status"] = "Infeasible_Problem_Detected"
+        run = _copy_run(identify_run, tmp_path / "identify", legs=s["legs"])
     page = rp.build_report(run, formats=("html",)).html
+    if which != "forward":
+        assert "NOT CONVERGED" in _body_before_first_section(page.read_text())
     n = len(list(run.rglob("*.png")))
     title, shot = _open_in_chromium(page, tmp_path)
     assert title == f"IMAGES {n}/{n}"
