@@ -22,6 +22,7 @@ from rspopt.gait.sprint import (
     SprintDiscretisation,
     SprintSolverSettings,
     solve_sprint_codesign,
+    sprint_sensitivity,
 )
 from rspopt.params import Biped, table1_recording
 from rspopt.simulate import InitialState
@@ -119,6 +120,17 @@ def test_sprint_codesign_sensitivity_matches_central_differences(sprint_optimum,
     k, d = sol.nlp.index_K, sol.nlp.index_D
     assert sens.dx_dp[k, i] == pytest.approx(fd_x[k], rel=1e-4)
     assert sens.dx_dp[d, i] == pytest.approx(fd_x[d], rel=1e-4)
+
+
+def test_sprint_sensitivity_names_the_derivatives(sprint_optimum):
+    sol, _, _, sens, _ = sprint_optimum
+    named = sprint_sensitivity(sol).as_dict()
+    i = PARAMETER_NAMES.index("max_blade_compression_m")
+    assert named["max_blade_compression_m"]["sprint_time"] == pytest.approx(sens.df_dp[i], rel=1e-9)
+    assert named["max_blade_compression_m"]["K"] == pytest.approx(sens.dx_dp[sol.nlp.index_K, i] * 1e4, rel=1e-9)
+    # Relaxing the deflection limit makes the sprint faster: a binding limit has a negative price.
+    assert named["max_blade_compression_m"]["sprint_time"] < 0
+    assert named["K_min_n_per_m"]["sprint_time"] == pytest.approx(0.0, abs=1e-9)  # inactive bound
 
 
 def test_periodic_codesign_sensitivity_matches_central_differences():

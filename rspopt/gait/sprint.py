@@ -51,6 +51,8 @@ __all__ = [
     "SprintSolution",
     "build_sprint_nlp",
     "solve_sprint_codesign",
+    "SprintSensitivity",
+    "sprint_sensitivity",
     "PARAMETER_NAMES",
 ]
 
@@ -648,7 +650,7 @@ def _violation(gv: np.ndarray, xv: np.ndarray, nlp: SprintNLP) -> float:
     return float(max(np.max(q) if q.size else 0.0 for q in parts))
 
 
-def ipopt_options(settings: SprintSolverSettings) -> dict:
+def _ipopt_options(settings: SprintSolverSettings) -> dict:
     """Ipopt options of the sprint solves (silent unless ``print_level`` is set)."""
     return {
         "expand": settings.expand,
@@ -788,7 +790,7 @@ def _solve_on_schedule(problem: SprintCodesignProblem, biped: Biped, settings: S
     if fix_blade:
         lbx[[nlp.index_K, nlp.index_D]] = ubx[[nlp.index_K, nlp.index_D]] = nlp.x0[[nlp.index_K, nlp.index_D]]
     solver = ca.nlpsol("sprint_codesign", "ipopt", {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g},
-                       ipopt_options(settings))
+                       _ipopt_options(settings))
     build_time = time.perf_counter() - t_build
     t0 = time.perf_counter()
     out = solver(x0=nlp.x0, p=nlp.p0, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
@@ -846,3 +848,51 @@ def _solution(problem, nlp, out, stats, solve_time, build_time, sim_settings, lb
         lam_x=np.array(out["lam_x"]).ravel(),
         nlp=nlp,
     )
+
+
+@dataclass(frozen=True)
+class SprintSensitivity:
+    """Derivatives of a sprint co-design optimum with respect to the problem parameters.
+
+    Attributes
+    ----------
+    names:
+        Parameter names (:data:`PARAMETER_NAMES`, SI units in the names).
+    sprint_time:
+        ``d T* / d p`` per parameter, s per unit.
+    K, D:
+        ``d K* / d p`` (N/m per unit) and ``d D* / d p`` (N s/m per unit).
+    raw:
+        The generic :class:`rspopt.gait.sensitivity.NLPSensitivity` (active sets, residual).
+    """
+
+    names: tuple[str, ...]
+    sprint_time: np.ndarray
+    K: np.ndarray
+    D: np.ndarray
+    raw: object = field(repr=False)
+
+    def as_dict(self) -> dict[str, dict[str, float]]:
+        """``{name: {"sprint_time": ..., "K": ..., "D": ...}}``."""
+        return {n: {"sprint_time": float(t), "K": float(k), "D": float(d)}
+                for n, t, k, d in zip(self.names, self.sprint_time, self.K, self.D)}
+
+
+def sprint_sensitivity(solution: SprintSolution) -> SprintSensitivity:
+    """Parametric sensitivities of a successful sprint co-design optimum (KKT, active sets).
+
+    The parameters are those of :data:`PARAMETER_NAMES`; a limit that the problem does not
+    impose has zero sensitivity. A failed solution raises :class:`SolverFailure`.
+    """
+    from .sensitivity import ParametricNLP, from_solution, optimum_sensitivity
+
+    solution.require_success()
+    nlp = solution.nlp
+    if nlp is None:
+        raise InputError("the solution carries no NLP", field="solution.nlp")
+    generic = ParametricNLP.of(nlp)
+    g = np.array(ca.Function("g", [nlp.x, nlp.p], [nlp.g])(solution.x, nlp.p0)).ravel()
+    sens = optimum_sensitivity(generic, from_solution(nlp.p0, solution.sprint_time_s, solution.x, solution.lam_g,
+                                                      solution.lam_x, g, status=solution.status))
+    return SprintSensitivity(PARAMETER_NAMES, sens.df_dp, sens.dx_dp[nlp.index_K] * nlp.scale_K,
+                             sens.dx_dp[nlp.index_D] * nlp.scale_D, sens)
