@@ -187,7 +187,9 @@ class StudyParameter:
     path:
         Dotted path into the problem document (``"blades[0].K"``); units are the field's own.
     values:
-        Grid values (explicit, or ``min``/``max``/``n`` evenly spaced), else ``None``.
+        Grid values (explicit numbers, strings or booleans, or ``min``/``max``/``n`` evenly spaced,
+        integers when ``min`` and ``max`` are integers and every value is whole), else ``None``.
+        Samples are floats.
     distribution:
         Sampling: ``"uniform"`` on ``[low, high]`` or ``"normal"`` with ``mean``/``sd``.
     low, high:
@@ -332,6 +334,8 @@ def _parse_parameter(t: Table, method: str, root: Mapping[str, Any], base_dir: P
             if not hi > lo:
                 raise t.error("max", f"must be > min = {lo:g}", hi)
             values = tuple(float(v) for v in np.linspace(lo, hi, n))
+            if all(isinstance(t.raw[k], int) for k in ("min", "max")) and all(v.is_integer() for v in values):
+                values = tuple(int(v) for v in values)  # an integer field (max_steps) stays an integer
         t.done()
         return StudyParameter(text, values=values)
     dist = "uniform" if method == "latin_hypercube" else t.str("distribution", "uniform", choices=("uniform", "normal"))

@@ -138,6 +138,17 @@ def test_grid_expansion_order_and_size():
     assert points[-1].values == (3.0e4, 1500.0, 72.0)  # the first parameter varies slowest
 
 
+def test_integer_grids_stay_integers():
+    study = ('[study]\nmethod = "grid"\n[[study.parameters]]\npath = "simulation.max_steps"\n'
+             'min = 100\nmax = 400\nn = 4')
+    problem = _problem(study)
+    values = problem.spec.parameters[0].values
+    assert values == (100, 200, 300, 400) and all(type(v) is int for v in values)
+    results = scale.evaluate_points(scale.evaluate_forward, problem.raw, problem.file, problem.spec.paths,
+                                    [(0, (values[0],))])
+    assert results[0].record.status == "ok"  # a float 100.0 would be rejected as not an integer
+
+
 def test_latin_hypercube_is_stratified_and_reproducible():
     study = ('[study]\nmethod = "latin_hypercube"\nn = 40\nseed = 7\n'
              '[[study.parameters]]\npath = "blades[0].K"\nmin = 1.0e4\nmax = 3.0e4\n'
