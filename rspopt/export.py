@@ -170,7 +170,16 @@ def write_c3d(
         c3d["data"]["analogs"] = data
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    c3d.write(str(path))
+    # ezc3d writes in place; write beside the target and rename so a reader never sees half a file.
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".c3d")
+    os.close(fd)
+    try:
+        c3d.write(tmp)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
     return path
 
 
