@@ -739,6 +739,9 @@ def _findings(data: RunData, blades: list[dict]) -> list[str]:
         word = "yes" if monotone and all(monotone) else "no" if monotone and not any(monotone) else "mixed"
         out.append(f"Lower D is faster: {word if monotone else 'n/a (no finished runs)'}; "
                    "first fall along D at the blade's K: " + "; ".join(parts) + ".")
+    why = _sensitivity_sentence(s, by_name, min(finished, key=finished.get) if finished else None)
+    if why:
+        out.insert(1, why)
     v0 = _finite(_dig(data.problem, "initial", "vx_m_per_s"))
     finals = [_finite(r.get("final_speed_m_per_s")) for r in _forward_comparison(data, blades)[0] if isinstance(r, Mapping)]
     finals = [f for f in finals if f is not None]
@@ -746,6 +749,33 @@ def _findings(data: RunData, blades: list[dict]) -> list[str]:
         out.append(f"Caution: the SLIP starts at {v0:.2f} m/s and keeps gaining speed, to {min(finals):.1f}-{max(finals):.1f} m/s "
                    "at the finish; its 100 m times rank blades rather than predict race times.")
     return out
+
+
+def _sensitivity_sentence(s: Mapping[str, Any], by_name: Mapping[str, Mapping], blade: str | None) -> str | None:
+    """Why, for the fastest blade: what damping and stiffness cost near it, from the two scans."""
+    if blade is None:
+        return None
+    parts = []
+    d = _dig(s, "damping_scan", blade, default={}) or {}
+    pts = [(float(x), float(t)) for x, t in zip(d.get("D_ns_per_m") or [], d.get("sprint_time_s") or [])
+           if _finite(x) is not None and _finite(t) is not None]
+    D = _finite(_dig(by_name, blade, "D"))
+    if len(pts) >= 2 and D is not None:
+        # The finite difference between the two grid values that bracket the blade's D (or the first two).
+        i = max(0, min(len(pts) - 2, next((k for k in range(len(pts) - 1) if pts[k + 1][0] >= D), len(pts) - 2)))
+        (d0, t0), (d1, t1) = pts[i], pts[i + 1]
+        if d1 > d0:
+            parts.append(f"each 100 N s/m of damping changes its time by {100 * (t1 - t0) / (d1 - d0):+.2f} s "
+                         f"(between D = {d0:.0f} and {d1:.0f} N s/m)")
+    k = _dig(s, "stiffness_scan", blade, default={}) or {}
+    pairs = {float(sc): float(t) for sc, t in zip(k.get("scales") or [], k.get("sprint_time_s") or [])
+             if _finite(sc) is not None and _finite(t) is not None}
+    up = sorted(sc for sc in pairs if sc > 1.0)
+    if 1.0 in pairs and up:
+        parts.append(f"{100 * (up[0] - 1):.0f} % more stiffness changes it by {pairs[up[0]] - pairs[1.0]:+.2f} s")
+    if not parts:
+        return None
+    return f"Why, for the {_label(by_name.get(blade, {'name': blade}))}: " + "; ".join(parts) + "."
 
 
 def _grid_optimum(grid: Mapping[str, Any]) -> tuple[float, float, float, bool] | None:

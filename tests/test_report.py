@@ -134,6 +134,11 @@ def test_forward_report_shows_the_runs_numbers_and_every_figure(forward_run):
     ff = summary["damping_scan"]["sprinter_1e90"]["first_fall_D_ns_per_m"]
     assert f"D = {ff:.0f} N s/m" in text
     assert "problem.toml" in text and "<details>" in page
+    # "Why": the damping cost of the fastest blade, a finite difference along its damping scan.
+    fastest = min(summary["sprint_time_s"], key=summary["sprint_time_s"].get)
+    scan = summary["damping_scan"][fastest]
+    slope = 100 * (scan["sprint_time_s"][1] - scan["sprint_time_s"][0]) / (scan["D_ns_per_m"][1] - scan["D_ns_per_m"][0])
+    assert f"each 100 N s/m of damping changes its time by {slope:+.2f} s" in text
 
     md = paths.markdown.read_text()
     refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
