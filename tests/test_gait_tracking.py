@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from rspopt.errors import InputError, SolverFailure
+from rspopt.gait.integrators import stance_interval
 from rspopt.gait.tracking import TrackingSettings, fit_tracking, simulated_stances
 from rspopt.params import Biped, table1_recording
 from rspopt.simulate import InitialState, SimulationSettings, simulate_sprint
@@ -66,3 +68,36 @@ def test_bad_input():
         fit_tracking([], 66.5)
     with pytest.raises(InputError, match="force_weight"):
         TrackingSettings(force_weight=-1.0)
+
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+FUKUCHI = DATA / "fukuchi2017-rbds001" / "RBDS001runT35.c3d"
+
+
+@pytest.mark.skipif(not FUKUCHI.exists(), reason=f"real running data not found at {FUKUCHI}")
+def test_real_treadmill_stances_fit_within_centimetres():
+    # Fukuchi et al. 2017 (CC BY 4.0): subject RBDS001, 62 kg, treadmill at 3.5 m/s.
+    from rspopt.measured import ComFromMarkers, read_c3d, stances_from_trial
+
+    trial = read_c3d(FUKUCHI)
+    stances = stances_from_trial(
+        trial, com=ComFromMarkers(("L.ASIS", "R.ASIS", "L.PSIS", "R.PSIS")),
+        foot_markers={"right": ("R.Heel.Bottom", "R.MT1"), "left": ("L.Heel.Bottom", "L.MT1")},
+        belt_speed_m_per_s=3.5)[:4]
+    fit = fit_tracking(stances, 62.0, settings=TrackingSettings(force_weight=1.0, rk4_steps_per_sample=1))
+    fit.require_success()
+    assert fit.com_error_mean_mm < 15.0  # measured 6.2 +/- 2.9 mm (pelvis-marker COM)
+    peak = max(float(-s.force_n.min()) for s in stances)
+    assert fit.force_rms_error_n < 0.1 * peak
+    for lp in fit.legs.values():
+        assert 5e3 < lp.K < 4e4 and 0.9 < lp.L0 < 1.3
+    # The model COM is a forward integration of each stance from its fitted touchdown state:
+    # re-integrate with ten times finer RK4 steps and compare.
+    fine = stance_interval(10)
+    for st, com, td in zip(stances, fit.model_com_m, fit.touchdown_states):
+        lp = fit.legs[st.leg]
+        par = [td[0] + lp.H0 / np.tan(lp.theta0), lp.L0, lp.K, lp.D, 62.0, 9.81]
+        s = td.copy()
+        for j, dt in enumerate(np.diff(st.t_s)):
+            s = np.array(fine(s, par, dt)[0]).ravel()
+            assert np.hypot(*(s[:2] - com[j + 1])) < 1e-4
