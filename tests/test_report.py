@@ -15,6 +15,7 @@ import re
 import shutil
 import struct
 import subprocess
+import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -148,20 +149,17 @@ def test_forward_report_shows_the_runs_numbers_and_every_figure(forward_run):
     assert md.startswith("# rspopt report: paper_forward\n\n> **Status: OK**")
 
 
-def test_report_never_solves_again(forward_run, tmp_path, monkeypatch):
+def test_report_never_solves_again(forward_run, tmp_path):
+    """Built in a fresh process, a report loads no simulator, solver or plotting module."""
     run = _copy_run(forward_run, tmp_path / "run")
-
-    def forbidden(*_, **__):
-        raise AssertionError("a report must not simulate")
-
-    import rspopt.simulate
-
-    monkeypatch.setattr(rspopt.simulate, "simulate_sprint", forbidden)
-    monkeypatch.setattr(rspopt.simulate, "sprint_time_grid", forbidden)
     for p in run.rglob("*.npz"):
-        p.unlink()  # the report reads summary, problem, CSVs and PNGs only
-    paths = rp.build_report(run, formats=("md",))
-    assert paths.html is None and paths.markdown.is_file()
+        p.unlink()  # the report reads summary, problem, CSVs and figures only
+    code = ("import sys, rspopt.report as r; r.build_report(sys.argv[1]); "
+            "print(sorted(m for m in sys.modules if m.startswith(('rspopt', 'casadi', 'numba', 'matplotlib', 'numpy'))))")
+    done = subprocess.run([sys.executable, "-c", code, str(run)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip() == "['rspopt', 'rspopt.errors', 'rspopt.report']"
+    assert (run / "report.html").is_file() and (run / "report.md").is_file()
 
 
 def test_blade_comparison_is_derived_from_the_step_tables(forward_run):
