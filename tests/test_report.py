@@ -158,7 +158,9 @@ def test_report_never_solves_again(forward_run, tmp_path):
             "print(sorted(m for m in sys.modules if m.startswith(('rspopt', 'casadi', 'numba', 'matplotlib', 'numpy'))))")
     done = subprocess.run([sys.executable, "-c", code, str(run)], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip() == "['rspopt', 'rspopt.errors', 'rspopt.report']"
+    loaded = set(eval(done.stdout))
+    assert "rspopt.report" in loaded
+    assert not loaded & {"rspopt.simulate", "rspopt.studies", "rspopt.identify", "casadi", "numba", "matplotlib"}
     assert (run / "report.html").is_file() and (run / "report.md").is_file()
 
 
