@@ -7,6 +7,7 @@ every image decoded and takes a screenshot; without Chromium those tests skip an
 
 from __future__ import annotations
 
+import ast
 import base64
 import csv
 import json
@@ -158,7 +159,7 @@ def test_report_never_solves_again(forward_run, tmp_path):
             "print(sorted(m for m in sys.modules if m.startswith(('rspopt', 'casadi', 'numba', 'matplotlib', 'numpy'))))")
     done = subprocess.run([sys.executable, "-c", code, str(run)], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr[-2000:]
-    loaded = set(eval(done.stdout))
+    loaded = set(ast.literal_eval(done.stdout.strip()))
     assert "rspopt.report" in loaded
     assert not loaded & {"rspopt.simulate", "rspopt.studies", "rspopt.identify", "casadi", "numba", "matplotlib"}
     assert (run / "report.html").is_file() and (run / "report.md").is_file()
