@@ -55,6 +55,23 @@ def test_fixed_blade_sprint_time_equals_simulator(athlete, start):
     np.testing.assert_allclose(sol.stance_time_s, sim.steps.stance_time_s, atol=1e-5)
 
 
+@pytest.mark.parametrize("case", ["start in flight, intact leg first", "soft blade, finish in a stance"])
+def test_other_schedules_match_the_simulator(athlete, case):
+    if case.startswith("start in flight"):
+        biped, start = athlete, InitialState(0.0, 1.0, 7.11, 0.5, "intact")
+    else:
+        biped, start = athlete.with_blade(K=8450.0, D=0.0), InitialState.at_touchdown(athlete, 7.11)
+    sim = simulate_sprint(biped, start)
+    sch = SprintSchedule.from_simulation(sim)
+    assert sch.initial_flight == case.startswith("start in flight")
+    assert sch.finish_in_stance == case.startswith("soft")
+    settings = SprintSolverSettings(discretisation=SprintDiscretisation(6, 8))
+    sol = solve_sprint_codesign(SprintCodesignProblem(biped, start), settings=settings, fix_blade=True)
+    sol.require_success()
+    assert abs(sol.sprint_time_s - sim.sprint_time_s) < 1e-6
+    assert sol.simulated_schedule_matches
+
+
 def test_compression_limit_gives_interior_optimum_that_resimulates(athlete, start):
     prob = SprintCodesignProblem(athlete, start, max_blade_compression_m=0.25)
     sol = solve_sprint_codesign(prob, settings=COARSE).require_success()
@@ -98,6 +115,19 @@ def test_grid_started_optimum_sits_on_the_lower_bounds(athlete, start):
     times, _ = sprint_time_grid(athlete, start, np.linspace(*prob.stiffness_bounds_n_per_m, 31),
                                 np.linspace(*prob.damping_bounds_ns_per_m, 11))
     assert sol.sprint_time_s <= np.nanmin(times) + 1e-6
+
+
+def test_force_limit_makes_the_damping_interior(athlete, start):
+    # The softest blade peaks at about 3604 N; below that, damping is what lowers the peak force.
+    # (Started from the fastest point of a 61 x 21 simulator grid that meets the limit.)
+    prob = SprintCodesignProblem(athlete, start, max_blade_force_n=3550.0)
+    sol = solve_sprint_codesign(prob, settings=dataclasses.replace(COARSE, grid=(61, 21))).require_success()
+    assert sol.active_design == ("K_min", "max_blade_force")
+    assert 1.0 < sol.D_ns_per_m < 99.0 and not sol.on_schedule_boundary
+    sim = simulate_sprint(athlete.with_blade(K=sol.K_n_per_m, D=sol.D_ns_per_m), start)
+    assert sol.simulated_schedule_matches and abs(sim.sprint_time_s - sol.sprint_time_s) < 1e-6
+    blade = [i for i, leg in enumerate(sim.steps.leg) if leg == "prosthetic"]
+    assert sim.steps.peak_force_n[blade].max() <= 3550.0 + 5.0  # sampled on a finer grid
 
 
 def test_failed_solve_is_not_an_optimum(athlete, start):
