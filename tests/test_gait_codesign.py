@@ -16,7 +16,7 @@ from rspopt.gait.periodic import (
     multistart_codesign,
     solve_codesign,
 )
-from rspopt.gait.problems import BladeDesign, CodesignProblem, GaitObjective
+from rspopt.gait.problems import BladeDesign, CodesignProblem, GaitLimits, GaitObjective
 from rspopt.gait.transcription import GaitTranscription
 from rspopt.simulate import InitialState, SimulationSettings, simulate_sprint
 
@@ -80,3 +80,11 @@ def test_flat_optimum_is_flagged(problem, nlp) -> None:
     with pytest.warns(FlatOptimumWarning):
         idf = identifiability(sol, free.gait, transcription=nlp, design=free.design)
     assert idf.flat
+
+
+def test_contradictory_limit_is_reported_not_returned(problem, nlp) -> None:
+    # A peak-force limit below body weight (652 N) cannot carry the runner.
+    bad = CodesignProblem(problem.gait.with_(limits=GaitLimits(peak_force_n=500.0)), problem.design)
+    sol = solve_codesign(bad, transcription=nlp)
+    assert not sol.success and sol.status != "Solve_Succeeded"
+    assert sol.worst_family and sol.worst_family in sol.message

@@ -33,6 +33,8 @@ __all__ = [
     "MultistartResult",
     "multistart_codesign",
     "default_codesign_problem",
+    "CodesignStudy",
+    "codesign_study",
     "FlatOptimumWarning",
 ]
 
@@ -328,3 +330,63 @@ def default_codesign_problem(*, speed_m_per_s: float = 7.11, loss_factor: float 
     )
     return CodesignProblem(gait, BladeDesign((8.0e3, 4.0e4), (0.0, 200.0), eta))
 
+
+
+@dataclass(frozen=True)
+class CodesignStudy:
+    """Everything a co-design report needs, from one call.
+
+    Attributes
+    ----------
+    comparison:
+        The optimum beside the measured blades on the same objective.
+    identifiability:
+        Reduced Hessian and active sets at the optimum (``None`` if the solve failed).
+    multistart:
+        The multi-start check of uniqueness (``None`` when ``n_starts < 2``).
+    """
+
+    comparison: BladeComparison
+    identifiability: Identifiability | None
+    multistart: MultistartResult | None
+
+    @property
+    def optimum(self) -> GaitSolution:
+        """The co-design solution."""
+        return self.comparison.optimum
+
+    def summary(self) -> str:
+        """Lines for a terminal or a report."""
+        lines = [self.optimum.summary(), self.comparison.table()]
+        if self.identifiability is not None:
+            idf = self.identifiability
+            lines.append(f"reduced Hessian eigenvalues {np.array2string(idf.reduced_hessian_eigenvalues, precision=4)} "
+                         f"({idf.degrees_of_freedom} free directions){' FLAT' if idf.flat else ''}; active bounds: "
+                         f"{', '.join(idf.active_bounds) or 'none'}; active constraints: {', '.join(idf.active_constraints) or 'none'}")
+        if self.multistart is not None:
+            ms = self.multistart
+            ok = sum(s.success for s in ms.solutions)
+            lines.append(f"multi-start: {ok}/{len(ms.solutions)} converged, "
+                         f"{'unique optimum' if ms.unique else 'NOT unique'} (spread objective {ms.spread[0]:.1e}, "
+                         f"K {ms.spread[1]:.1e}, D {ms.spread[2]:.1e})")
+        return "\n".join(lines)
+
+
+def codesign_study(
+    problem: CodesignProblem,
+    *,
+    n_starts: int = 5,
+    blades: Mapping[str, tuple[float, float]] | None = None,
+    transcription: GaitTranscription | None = None,
+) -> CodesignStudy:
+    """Solve a co-design, compare with the measured blades, check identifiability and uniqueness.
+
+    The entry point for a problem file: ``problem`` is plain frozen configuration.
+    """
+    nlp = _nlp_for(problem.gait, transcription, None)
+    comparison = compare_blades(problem, blades, transcription=nlp)
+    idf = None
+    if comparison.optimum.success:
+        idf = identifiability(comparison.optimum, problem.gait, transcription=nlp, design=problem.design)
+    ms = multistart_codesign(problem, n_starts=n_starts, transcription=nlp) if n_starts >= 2 else None
+    return CodesignStudy(comparison, idf, ms)

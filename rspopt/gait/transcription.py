@@ -466,6 +466,9 @@ class GaitTranscription:
         lbx, ubx, lbg, ubg = self._bounds(problem, design)
         args = {"p": p, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
         warm = warm_start is not None
+        if warm and warm_start.x.size != self._X.size:
+            raise InputError("the warm start comes from a different NLP (other schedule or settings)",
+                             field="warm_start", value=warm_start.x.size)
         if warm:
             args.update(x0=np.clip(warm_start.x, lbx, ubx), lam_g0=warm_start.lam_g, lam_x0=warm_start.lam_x)
         else:
