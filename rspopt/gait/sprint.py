@@ -144,13 +144,15 @@ class SprintDiscretisation:
     intervals_per_stance:
         Shooting intervals per stance (nodes with free states).
     rk4_steps_per_interval:
-        Classical RK4 steps per interval. The RK4 step is ``T_i / (intervals * steps)``; at about
-        the simulator's 5e-4 s (e.g. 10 x 20 for stances of up to 0.1 s) the NLP's sprint time
-        matches :func:`rspopt.simulate.simulate_sprint` to about 1e-7 s.
+        Classical RK4 steps per interval; the RK4 step is ``T_i / (intervals * steps)``.
+        Measured on the Table 1 sprint (stances of 0.06-0.10 s) against
+        :func:`rspopt.simulate.simulate_sprint` (RK4 at 5e-4 s): 4 x 8 agrees to 4.6e-7 s,
+        6 x 8 (the default) to 9.5e-8 s, 10 x 20 to 7e-10 s. Force and compression limits hold
+        on this grid: between its samples the true peak can be higher by O(step^2).
     """
 
-    intervals_per_stance: int = 10
-    rk4_steps_per_interval: int = 20
+    intervals_per_stance: int = 6
+    rk4_steps_per_interval: int = 8
 
     def __post_init__(self) -> None:
         for name in ("intervals_per_stance", "rk4_steps_per_interval"):
