@@ -935,10 +935,12 @@ class _StudyFolder(RunFolder):
                                  "or --overwrite to start again", file=self.dir)
             shutil.rmtree(self.dir)
         self.dir.mkdir(parents=True, exist_ok=True)
-        # One coordinator per study: a second one would write the same points twice.
+        # One coordinator per study: a second one would write the same points twice. A POSIX
+        # record lock, not flock: forked pool workers do not inherit it, so it goes with the
+        # coordinator (also when the coordinator is killed and its workers linger).
         self._lock = open(self.dir / ".lock", "w")
         try:
-            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.lockf(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             self._lock.close()
             raise InputError("another rspopt process is running this study", file=self.dir) from None

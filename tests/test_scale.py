@@ -336,13 +336,26 @@ def test_interrupted_study_resumes_with_only_the_missing_points(tmp_path):
         {k.id: (k.worker, k.elapsed_s) for k in kept}  # the finished points were kept, not redone
 
 
+HOLD_LOCK = textwrap.dedent("""
+    import sys, time
+    from rspopt import scale
+    folder = scale._StudyFolder(sys.argv[1], "kd_study", overwrite=False, resume=False)
+    print("locked", flush=True)
+    time.sleep(60)
+""")
+
+
 def test_one_coordinator_per_study(tmp_path):
-    folder = scale._StudyFolder(tmp_path, "kd_study", overwrite=False, resume=False)
+    holder = subprocess.Popen([sys.executable, "-c", HOLD_LOCK, str(tmp_path)], stdout=subprocess.PIPE, text=True)
     try:
+        assert holder.stdout.readline().strip() == "locked"
         with pytest.raises(InputError, match="another rspopt process"):
             scale._StudyFolder(tmp_path, "kd_study", overwrite=False, resume=True)
     finally:
-        folder.release()
+        holder.kill()
+        holder.wait()
+    folder = scale._StudyFolder(tmp_path, "kd_study", overwrite=False, resume=True)  # free again
+    folder.release()
 
 
 def test_trajectories_beside_the_catalogue(tmp_path):
