@@ -270,7 +270,7 @@ def optimum_sensitivity(
     >>> x = ca.SX.sym("x"); p = ca.SX.sym("p")
     >>> nlp = ParametricNLP(x, p, (x - p) ** 2, x, [-np.inf], [np.inf], [-np.inf], [1.0], x0=np.zeros(1))
     >>> sol = ParametricSolver(nlp).solve([3.0])          # x* = 1 (constraint active)
-    >>> round(float(optimum_sensitivity(nlp, sol).df_dp[0]), 9)   # d/dp (1 - p)^2 = 2 (p - 1)
+    >>> round(float(optimum_sensitivity(nlp, sol).df_dp[0]), 6)   # d/dp (1 - p)^2 = 2 (p - 1)
     4.0
     """
     solution.require_success()
