@@ -92,6 +92,7 @@ __all__ = [
     "load_scaled",
     "expand_points",
     "evaluate_forward",
+    "gait_outcome",
     "evaluate_points",
     "run_points",
     "solve_study",
@@ -585,6 +586,29 @@ def evaluate_forward(study: Any, *, trajectories: bool = False) -> PointOutcome:
     return PointOutcome(status, first if status == "ok" else None, figures, cols if trajectories else None)
 
 
+def gait_outcome(solution: Any) -> PointOutcome:
+    """A gait NLP's solution as a point: what the periodic and co-design evaluators return.
+
+    ``solution`` is a :class:`rspopt.gait.solution.GaitSolution`. A solve that did not succeed
+    is the point's status ``"not_converged"`` with no objective (never an optimum), and its
+    figures keep Ipopt's return status, iterations, constraint violation and solve time. A
+    gait kind's evaluator is then one line, e.g.
+    ``lambda study, *, trajectories=False: gait_outcome(solve_codesign(study.problem))``
+    (as a module-level function, so that workers can be sent it).
+    """
+    ok = bool(solution.success)
+    figures = {
+        "success": ok, "return_status": solution.status, "message": solution.message,
+        "iterations": int(solution.iterations), "constraint_violation": solution.constraint_violation,
+        "worst_family": solution.worst_family, "solve_time_s": solution.solve_time_s,
+        "objective": solution.objective, "K": solution.K, "D": solution.D,
+        "speed_m_per_s": solution.speed_m_per_s, "stride_time_s": solution.stride_time_s,
+        "stride_length_m": solution.stride_length_m, "effort_j_per_m": solution.effort_j_per_m,
+    }
+    objective = float(solution.objective) if ok and math.isfinite(solution.objective) else None
+    return PointOutcome("ok" if ok else "not_converged", objective, figures)
+
+
 EVALUATORS: Mapping[str, PointEvaluator] = MappingProxyType({"forward": evaluate_forward})
 """Point evaluator of each problem kind; a kind without one cannot carry a ``[study]``."""
 
@@ -818,6 +842,7 @@ def run_points(
     progress: Callable[[StudyProgress], None] = _quiet,
     evaluators: Mapping[str, PointEvaluator] = EVALUATORS,
     trajectory_dir: str | Path | None = None,
+    progress_every_s: float = 1.0,
 ) -> StudyRun:
     """Evaluate the study's points that are not in the catalogue yet, committing as they arrive.
 
@@ -834,7 +859,8 @@ def run_points(
     chunk_size:
         Points per task (default: the study's, else about 8 tasks per worker, at most 64 points).
     progress:
-        Called with a :class:`StudyProgress` after every committed chunk.
+        Called with a :class:`StudyProgress` after a committed chunk, at most every
+        ``progress_every_s`` seconds (0: after every chunk), and after the last one.
     evaluators:
         Point evaluator of each kind.
     trajectory_dir:
@@ -869,7 +895,7 @@ def run_points(
     queue: list[tuple[list[Point], int]] = [(todo[i:i + size], 0) for i in range(0, len(todo), size)]
     queue.reverse()  # pop() from the end keeps the study's order
     in_flight: dict[Any, tuple[list[Point], int, int]] = {}
-    restarts, new = 0, 0
+    restarts, new, last_report = 0, 0, -math.inf
     raw = dict(problem.raw)
     traj_dir = Path(trajectory_dir) if trajectory_dir is not None else None
     try:
@@ -900,7 +926,10 @@ def run_points(
                 catalogue.add(r.record for r in results)
                 new += len(results)
                 not_ok += sum(r.record.status != "ok" for r in results)
-                progress(StudyProgress(len(done_before) + new, len(points), not_ok, new, time.perf_counter() - t0))
+                now = time.perf_counter()
+                if now - last_report >= progress_every_s or not (queue or in_flight):
+                    last_report = now
+                    progress(StudyProgress(len(done_before) + new, len(points), not_ok, new, now - t0))
     except BaseException:
         pool.cancel()
         raise
@@ -1004,13 +1033,25 @@ def solve_study(
     scheduler: str | None = None,
     progress: Callable[[StudyProgress], None] = _quiet,
     evaluators: Mapping[str, PointEvaluator] = EVALUATORS,
+    progress_every_s: float = 1.0,
 ) -> tuple[dict, Path]:
     """Run a study into its run folder and publish it; returns ``(summary, run folder)``.
 
     The study is staged in ``results_dir/.partial-<name>/`` (``problem.toml``,
     ``catalogue.sqlite``, ``trajectories/``), which stays there if the run is interrupted;
     ``resume=True`` continues it (refused if the problem changed since). When every point is in,
-    ``summary.json`` is written and the folder renamed to ``results_dir/<name>/``.
+    ``summary.json`` is written and the folder renamed to ``results_dir/<name>/``. Options as
+    in :func:`run_points`.
+
+    Summary keys
+    ------------
+    study : {method, parameters, n_points, seed}
+    counts : {status: number of points}
+    objective : {n, mean, sd, min, max, p05, p50, p95} over the ``ok`` points (null when none)
+    best : {id, parameters, objective, figures} of the ``ok`` point of least objective, or null
+    resumed_points, evaluated_points, backend, workers, restarts, points_per_second, wall_time_s
+    success : every point is in and none is ``invalid``, ``failed`` or ``crashed``
+    messages : counts of such points and the first few errors
 
     Raises
     ------
@@ -1025,7 +1066,8 @@ def solve_study(
         with Catalogue(out.path(CATALOGUE_FILE), parameters=problem.spec.paths, fingerprint=problem.fingerprint(),
                        n_points=problem.spec.n_points) as cat:
             run = run_points(problem, cat, workers=workers, scheduler=scheduler, progress=progress,
-                             evaluators=evaluators, trajectory_dir=out.dir / "trajectories")
+                             evaluators=evaluators, trajectory_dir=out.dir / "trajectories",
+                             progress_every_s=progress_every_s)
             records = cat.records()
             summary = {"kind": problem.kind, "name": problem.name, "description": problem.description,
                        **_summary(problem, records, run), "wall_time_s": time.perf_counter() - t0}

@@ -210,6 +210,22 @@ def test_points_agree_with_the_compiled_grid_and_the_paper(paper_start, sprinter
     assert mass[0].record.figures["n_steps"]["blade"] == len(heavy.steps)
 
 
+def test_gait_solutions_map_to_points_honestly():
+    from dataclasses import replace
+
+    from rspopt.gait.periodic import default_codesign_problem, solve_codesign
+
+    sol = solve_codesign(default_codesign_problem())
+    assert sol.success
+    ok = scale.gait_outcome(sol)
+    assert ok.status == "ok" and ok.objective == sol.objective
+    assert ok.figures["K"] == sol.K and ok.figures["return_status"] == sol.status
+    failed = scale.gait_outcome(replace(sol, success=False, status="Maximum_Iterations_Exceeded"))
+    assert failed.status == "not_converged" and failed.objective is None  # never an optimum
+    assert failed.figures["return_status"] == "Maximum_Iterations_Exceeded"
+    assert failed.figures["iterations"] == sol.iterations
+
+
 def _raising(study, *, trajectories=False):
     if study.blades[0].K > 2.0e4:
         raise RuntimeError("solver blew up\nsecond line")
@@ -243,7 +259,8 @@ def test_invalid_and_failing_points_are_reported_not_raised():
 def test_process_pool_study_publishes_a_complete_run_folder(tmp_path):
     problem = _problem(nk=4)
     seen = []
-    summary, run = scale.solve_study(problem, results_dir=tmp_path, workers=2, progress=seen.append)
+    summary, run = scale.solve_study(problem, results_dir=tmp_path, workers=2, progress=seen.append,
+                                     progress_every_s=0)
     assert run == tmp_path / "kd_study" and not (tmp_path / ".partial-kd_study").exists()
     recs = read_points(run / "catalogue.sqlite")
     assert [r.id for r in recs] == list(range(24))
@@ -319,7 +336,7 @@ def test_interrupted_study_resumes_with_only_the_missing_points(tmp_path):
 
     res = tmp_path / "res"
     with pytest.raises(_Stop):
-        scale.solve_study(problem, results_dir=res, workers=2, progress=stop_after_some)
+        scale.solve_study(problem, results_dir=res, workers=2, progress=stop_after_some, progress_every_s=0)
     partial = scale.partial_folder(res, "kd_study")
     kept = read_points(partial / "catalogue.sqlite")
     assert 20 <= len(kept) < 60 and not (res / "kd_study").exists()
