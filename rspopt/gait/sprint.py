@@ -179,9 +179,9 @@ class SprintCodesignProblem:
     finish_distance_m:
         Race distance on the COM from ``initial.x_m``, m.
     stiffness_bounds_n_per_m:
-        ``(min, max)`` blade stiffness K, N/m.
+        ``(min, max)`` blade stiffness K, N/m (default 0.5 to 2 times the Sprinter 1E90's).
     damping_bounds_ns_per_m:
-        ``(min, max)`` blade damping D, N s/m.
+        ``(min, max)`` blade damping D, N s/m (default 0 to 100, the Xtreme's 92.3 inside).
     max_blade_force_n:
         Optional limit on the prosthetic leg's compressive force at every RK4 step, N.
     max_blade_compression_m:
