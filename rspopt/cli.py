@@ -31,6 +31,15 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--overwrite", action="store_true", help="replace an existing run folder once the new one is complete")
     s.add_argument("--debug", action="store_true", help="show tracebacks")
     s.add_argument("--quiet", action="store_true", help="no progress lines")
+    s.add_argument("--no-report", action="store_true", help="do not build report.html / report.md at the end")
+    r = sub.add_parser("report", help="rebuild report.html and report.md of a run folder (no solving)")
+    r.add_argument("run_dir", type=Path)
+    r.add_argument("--format", choices=("html", "md", "both"), default="both")
+    r.add_argument("--debug", action="store_true", help="show tracebacks")
+    e = sub.add_parser("export", help="export a forward run's motions as C3D, TRC, MOT (and GIF)")
+    e.add_argument("run_dir", type=Path)
+    e.add_argument("--no-gif", action="store_true", help="skip the animations")
+    e.add_argument("--debug", action="store_true", help="show tracebacks")
     c = sub.add_parser("check", help="validate a problem file without solving")
     c.add_argument("problem", type=Path)
     c.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -40,27 +49,51 @@ def _parser() -> argparse.ArgumentParser:
 def _solve(args: argparse.Namespace) -> int:
     from .problem import load_problem
     from .runfolder import RunFolder
-    from .studies import run_study
+    from .report import build_report
+    from .studies import quiet, run_study
 
     study = load_problem(args.problem)
 
     def progress(line: str) -> None:
-        if not args.quiet:
-            print(f"[rspopt] {line}", file=sys.stderr, flush=True)
+        print(f"[rspopt] {line}", file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
     with RunFolder(args.results_dir, study.name, overwrite=args.overwrite) as out:
         progress(f"{study.kind} study '{study.name}' -> {out.final}")
         out.write_toml("problem.toml", study.resolved)
-        summary = run_study(study, out, progress=progress)
+        summary = run_study(study, out, progress=quiet if args.quiet else progress)
         summary["wall_time_s"] = time.perf_counter() - t0
         out.write_json("summary.json", summary)
+        if not args.no_report:
+            # Built inside the staged folder so that the report lands atomically with the run.
+            build_report(out.dir)
     print(f"{'ok' if summary.get('success') else 'FAILED'}: {study.name} -> {out.final}")
+    if not args.no_report:
+        print(f"  report: {out.final / 'report.html'}")
     for line in summary.get("messages", []):
         print(f"  {line}")
     if "sprint_time_s" in summary and isinstance(summary["sprint_time_s"], dict):
         print("  sprint_time_s: " + json.dumps({k: (round(v, 4) if v == v else None) for k, v in summary["sprint_time_s"].items()}))
     return 0 if summary.get("success") else 1
+
+
+def _report(args: argparse.Namespace) -> int:
+    from .report import build_report
+
+    formats = ("html", "md") if args.format == "both" else (args.format,)
+    paths = build_report(args.run_dir, formats=formats)
+    for p in (paths.html, paths.markdown):
+        if p is not None:
+            print(p)
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .export import export_sprint
+
+    for blade, ex in export_sprint(args.run_dir, gif=not args.no_gif).items():
+        print(f"{blade}: " + ", ".join(str(p) for p in (ex.c3d, ex.trc, ex.mot, ex.gif) if p is not None))
+    return 0
 
 
 def _check(args: argparse.Namespace) -> int:
@@ -75,7 +108,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rspopt`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
-        return {"solve": _solve, "check": _check}[args.command](args)
+        return {"solve": _solve, "check": _check, "report": _report, "export": _export}[args.command](args)
     except InputError as err:
         if args.debug:
             raise

@@ -29,6 +29,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from .errors import InputError
+from .runfolder import atomic_write, write_csv
 
 __all__ = [
     "write_c3d",
@@ -69,21 +70,6 @@ def _unit_scale(units: str) -> float:
     if units not in LENGTH_UNITS:
         raise InputError(f"choose from {', '.join(LENGTH_UNITS)}", field="units", value=units)
     return 1.0 / LENGTH_UNITS[units]
-
-
-def _atomic_text(path: Path, text: str) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _num(v: float) -> str:
@@ -229,7 +215,7 @@ def write_trc(
             # OpenSim reads a marker as present only when all three fields are filled.
             cells += ["", "", ""] if not np.all(np.isfinite(xyz)) else [_num(x) for x in xyz]
         lines.append("\t".join(cells))
-    return _atomic_text(path, "\n".join(lines) + "\n")
+    return atomic_write(path, "\n".join(lines) + "\n")
 
 
 def write_mot(
@@ -274,7 +260,7 @@ def write_mot(
             f"inDegrees={'yes' if in_degrees else 'no'}", "endheader", "\t".join(["time", *cols])]
     mat = np.column_stack([t, *cols.values()]) if cols else t[:, None]
     body = ["\t".join(f"{x:.10g}" if math.isfinite(x) else "nan" for x in row) for row in mat]
-    return _atomic_text(path, "\n".join(head + body) + "\n")
+    return atomic_write(path, "\n".join(head + body) + "\n")
 
 
 def grf_columns(*, force_n: Any, cop_m: Any, free_moment_nm: Any | None = None, prefix: str = "") -> dict[str, np.ndarray]:
@@ -310,41 +296,6 @@ def grf_columns(*, force_n: Any, cop_m: Any, free_moment_nm: Any | None = None, 
         for i, ax in enumerate("xyz"):
             out[fmt_.format(prefix, ax)] = arr[:, i]
     return out
-
-
-def write_csv(path: str | Path, columns: Mapping[str, Any]) -> Path:
-    """Write equal-length columns as CSV with a header row; missing numbers are empty cells."""
-    cols = {str(k): np.asarray(v) for k, v in columns.items()}
-    lengths = {k: len(v) for k, v in cols.items()}
-    if len(set(lengths.values())) > 1:
-        raise InputError("CSV columns differ in length", field="columns", value=lengths)
-    n = next(iter(lengths.values()), 0)
-
-    def cell(v: Any) -> Any:
-        if isinstance(v, (float, np.floating)):
-            return _num(float(v))
-        return v.item() if isinstance(v, np.generic) else v
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(list(cols))
-            for i in range(n):
-                w.writerow([cell(v[i]) for v in cols.values()])
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-# --------------------------------------------------------------------------------------------
-# Stick-figure animation
-# --------------------------------------------------------------------------------------------
 
 
 def animate(

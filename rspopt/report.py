@@ -33,10 +33,8 @@ import csv
 import html
 import json
 import math
-import os
 import re
 import struct
-import tempfile
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +42,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence, Union
 
 from . import __version__
 from .errors import InputError
+from .runfolder import atomic_write
 
 __all__ = [
     "FORMATS",
@@ -1286,19 +1285,6 @@ def render_markdown(data: RunData, status: RunStatus, sections: Sequence[Section
     return "\n".join(parts).rstrip() + "\n"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    # A report beside a committed run must never be left half-written.
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp makes 0600; a report is meant to be read and committed
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def build_report(run_dir: str | Path, *, formats: Sequence[str] = FORMATS) -> ReportPaths:
     """Write ``report.html`` and/or ``report.md`` into a run folder, from the folder alone.
 
@@ -1329,8 +1315,8 @@ def build_report(run_dir: str | Path, *, formats: Sequence[str] = FORMATS) -> Re
     html_path = md_path = None
     if "html" in formats:
         html_path = data.run_dir / "report.html"
-        _write_atomic(html_path, render_html(data, status, sections))
+        atomic_write(html_path, render_html(data, status, sections))
     if "md" in formats:
         md_path = data.run_dir / "report.md"
-        _write_atomic(md_path, render_markdown(data, status, sections))
+        atomic_write(md_path, render_markdown(data, status, sections))
     return ReportPaths(html=html_path, markdown=md_path)

@@ -10,6 +10,7 @@ asked (``overwrite=True``), after the new one is complete.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -23,7 +24,7 @@ import tomli_w
 
 from .errors import InputError
 
-__all__ = ["RunFolder", "to_jsonable", "read_summary"]
+__all__ = ["RunFolder", "to_jsonable", "read_summary", "atomic_write", "write_csv", "csv_text"]
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -44,15 +45,44 @@ def to_jsonable(obj: Any) -> Any:
     return obj
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
+def atomic_write(path: str | Path, data: bytes | str) -> Path:
+    """Write a file through a temporary name and a rename, so it is never seen half-written.
+
+    The file is readable by everyone (0644), as results are meant to be shared and committed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return path
+
+
+def csv_text(columns: Mapping[str, Any]) -> str:
+    """Equal-length columns as CSV text with a header row; missing numbers are empty cells,
+    floats have 10 significant digits."""
+    cols = {str(k): np.asarray(v) for k, v in columns.items()}
+    lengths = {k: len(v) for k, v in cols.items()}
+    if len(set(lengths.values())) > 1:
+        raise InputError("CSV columns differ in length", field="columns", value=lengths)
+    n = next(iter(lengths.values()), 0)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(list(cols))
+    for i in range(n):
+        w.writerow([_cell(v[i]) for v in cols.values()])
+    return buf.getvalue()
+
+
+def write_csv(path: str | Path, columns: Mapping[str, Any]) -> Path:
+    """Write equal-length columns as a CSV file, atomically (see :func:`csv_text`)."""
+    return atomic_write(path, csv_text(columns))
 
 
 class RunFolder:
@@ -105,9 +135,7 @@ class RunFolder:
 
     def write_text(self, name: str, text: str) -> Path:
         """Write a text file."""
-        p = self.path(name)
-        _atomic_write(p, text.encode())
-        return p
+        return atomic_write(self.path(name), text)
 
     def write_json(self, name: str, obj: Any) -> Path:
         """Write JSON (NaN as null, keys sorted for stable diffs)."""
@@ -124,19 +152,8 @@ class RunFolder:
         return p
 
     def write_csv(self, name: str, columns: Mapping[str, Any]) -> Path:
-        """Write equal-length columns as CSV with a header row (floats with 10 significant digits)."""
-        cols = {k: np.asarray(v) for k, v in columns.items()}
-        lengths = {len(v) for v in cols.values()}
-        if len(lengths) > 1:
-            raise ValueError(f"CSV columns differ in length: { {k: len(v) for k, v in cols.items()} }")
-        p = self.path(name)
-        n = lengths.pop() if lengths else 0
-        with p.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(list(cols))
-            for i in range(n):
-                w.writerow([_cell(v[i]) for v in cols.values()])
-        return p
+        """Write equal-length columns as CSV with a header row (see :func:`csv_text`)."""
+        return write_csv(self.path(name), columns)
 
     def save_figure(self, fig: Any, name: str) -> Path:
         """Save a matplotlib figure as PNG and close it."""
@@ -156,6 +173,7 @@ class RunFolder:
                 raise InputError("run folder appeared while solving; not overwritten", file=self.final)
             old = self.final.with_name(f".old-{self.final.name}-{os.getpid()}")
             os.replace(self.final, old)
+        os.chmod(self.dir, 0o755)  # mkdtemp makes 0700; a run folder is meant to be shared
         os.replace(self.dir, self.final)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
@@ -169,7 +187,7 @@ class RunFolder:
 def _cell(v: Any) -> Any:
     if isinstance(v, (float, np.floating)):
         return "" if not math.isfinite(float(v)) else f"{float(v):.10g}"
-    return v
+    return v.item() if isinstance(v, np.generic) else v
 
 
 def _toml_clean(obj: Any) -> Any:

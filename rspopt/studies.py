@@ -17,22 +17,24 @@ import numpy as np
 from . import plots
 from .identify import identify_legs
 from .params import table1
+from .progress import progress_bar
 from .problem import ForwardStudy, IdentifyStudy, Study
 from .runfolder import RunFolder
+from .report import comparison_row_from_steps
 from .simulate import OUTCOMES, simulate_sprint, sprint_time_grid
 from .synthetic import synthetic_dataset
 
-__all__ = ["run_study", "run_forward", "run_identify", "Progress"]
+__all__ = ["run_study", "run_forward", "run_identify", "Progress", "quiet"]
 
 Progress = Callable[[str], None]
 """A callable that receives one line of progress text."""
 
 
-def _quiet(_: str) -> None:
-    pass
+def quiet(_: str) -> None:
+    """The progress callback that shows nothing (``--quiet``)."""
 
 
-def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = _quiet) -> dict:
+def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = quiet) -> dict:
     """The paper's forward simulation for each blade, the K x D map and the stiffness scan.
 
     Summary keys
@@ -52,9 +54,13 @@ def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = _qu
     damping_scan : {blade: {"D_ns_per_m": [...], "sprint_time_s": [...], "first_fall_D_ns_per_m": float | null}}
         Sprint time along the grid's D values at the blade's K.
     grid : {"K_n_per_m", "D_ns_per_m", "sprint_time_s" (rows K, columns D, null = fell), "outcome_code"}
+    comparison : [{blade, K_n_per_m, D_ns_per_m, sprint_time_s, outcome, final_speed_m_per_s,
+                   peak_force_n, step_asymmetry_pct}]
+        One row per blade (see :func:`rspopt.report.comparison_row_from_steps`).
     """
     summary: dict = {"sprint_time_s": {}, "fell": {}, "outcome": {}, "n_steps": {}, "mean_speed_m_per_s": {},
-                     "paper": {}, "stiffness_scan": {}, "higher_K_is_faster": {}, "damping_scan": {}, "messages": []}
+                     "paper": {}, "stiffness_scan": {}, "higher_K_is_faster": {}, "damping_scan": {},
+                     "comparison": [], "messages": []}
     recordings = table1()
     trajectories = {}
     for blade in study.blades:
@@ -77,6 +83,9 @@ def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = _qu
         out.write_npz(f"trajectories/{blade.name}.npz", **tr.as_columns())
         out.write_csv(f"trajectories/{blade.name}.csv", tr.as_columns())
         out.write_csv(f"steps/{blade.name}.csv", res.steps.as_columns())
+        summary["comparison"].append(comparison_row_from_steps(
+            blade.label, K_n_per_m=blade.K, D_ns_per_m=blade.D, sprint_time_s=res.sprint_time_s,
+            steps=res.steps.as_columns(), outcome=res.outcome))
         if not res.finished:
             summary["messages"].append(f"{blade.label}: {res.outcome} after {len(res.steps)} steps")
 
@@ -108,9 +117,17 @@ def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = _qu
 
     if study.grid is not None:
         K, D = np.array(study.grid.K), np.array(study.grid.D)
-        progress(f"sweeping {K.size} x {D.size} blades")
         t0 = time.perf_counter()
-        times, codes = sprint_time_grid(study.biped, study.initial, K, D, study.settings)
+        times = np.empty((K.size, D.size))
+        codes = np.empty((K.size, D.size), dtype=int)
+        # Chunks of >= 2000 sprints keep both cores busy (each chunk runs in parallel) while
+        # still ticking the bar on large maps.
+        rows = max(1, 2000 // D.size)
+        with progress_bar(K.size, f"sweeping {K.size} x {D.size} blades", enabled=progress is not quiet) as tick:
+            for i in range(0, K.size, rows):
+                sl = slice(i, min(i + rows, K.size))
+                times[sl], codes[sl] = sprint_time_grid(study.biped, study.initial, K[sl], D, study.settings)
+                tick(sl.stop - sl.start)
         elapsed = time.perf_counter() - t0
         summary["grid"] = {"K_n_per_m": K, "D_ns_per_m": D, "sprint_time_s": times, "outcome_code": codes,
                            "outcomes": list(OUTCOMES), "wall_time_s": elapsed}
@@ -134,7 +151,7 @@ def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = _qu
     return summary
 
 
-def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = _quiet) -> dict:
+def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = quiet) -> dict:
     """Eq. 1 identification per leg, on measured stances or on synthetic ones with a known truth.
 
     Summary keys
@@ -195,7 +212,7 @@ def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = _
 RUNNERS = {"forward": run_forward, "identify": run_identify}
 
 
-def run_study(study: Study, out: RunFolder, *, progress: Progress = _quiet) -> dict:
+def run_study(study: Study, out: RunFolder, *, progress: Progress = quiet) -> dict:
     """Run any study kind; returns the summary (with ``kind`` and ``name`` filled in)."""
     summary = RUNNERS[study.kind](study, out, progress=progress)
     summary = {"kind": study.kind, "name": study.name, "description": study.description, **summary}
