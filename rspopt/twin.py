@@ -1,0 +1,738 @@
+"""Digital-twin sprint data: the lab recordings the paper describes, made from a known truth.
+
+The study's recordings are private, so :func:`make_twin` generates what its lab produced: the
+ILEA model (:func:`rspopt.human.build_human`, 66.5 kg, 1.68 m, right transfemoral, the blade of
+the recording) sprinting over 7 force plates, its 77 markers at 200 Hz and the plates' force,
+moment and centre of pressure at 2 kHz, written by :func:`write_twin_c3d` as a C3D file that
+ezc3d and :func:`rspopt.measured.read_c3d` read like any lab's file.
+
+How the truth is made (one way, so that the centre of mass and the plates obey Newton's law)
+--------------------------------------------------------------------------------------------
+1. **SLIP COM path.** The paper's forward model (:func:`rspopt.simulate.simulate_sprint`) with the
+   recording's Table 1 legs (Sprinter 1E90 or Xtreme), started in flight at the measured speed
+   (7.11 or 6.60 m/s) ``lead_in_s`` before a touchdown at ``touchdown_vy_m_per_s``, prosthetic
+   leg first, for
+   ``n_stances`` stances (the fallback the brief allows: a few simulated steps at the measured
+   speed; the paper's model speeds up a little over them, the trial's mean speed is reported).
+   Each stance is integrated again with ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-11) from
+   the simulator's touchdown state through :func:`rspopt.dynamics.stance_terms`, so the COM
+   state, its acceleration and the leg force are exact at every sample time (flight is exactly
+   ballistic). The lateral COM stays at z = 0.
+2. **Whole-body pattern.** Joint angles are periodic functions of each leg's gait phase
+   (0 at its touchdown, :data:`STANCE_PHASE` at its liftoff, 1 at its next touchdown; a monotone
+   PCHIP through the events, so the phase is smooth): hip, knee, ankle, prosthetic knee, arm
+   swing, a forward trunk lean (keyframes in :data:`PATTERN_DEG`, an assumed sprint pattern).
+3. **Contact.** In each stance the stance leg's contact point (the blade's lowest point
+   ``r_blade_bottom``, the intact ball of the foot ``l_mtp_sole``) is put on the COP by damped
+   least squares on that leg's joints (hip; knee and ankle flexion; the blade joints' flexion,
+   i.e. the blade bends, its knee stays locked), and the correction fades out over
+   ``blend_s`` before touchdown and after liftoff so that the motion stays smooth.
+4. **COM.** :func:`rspopt.kinematics.align_com` shifts the pelvis so that the model's COM is the
+   SLIP COM exactly (position, velocity, acceleration); steps 3-4 are repeated ``iterations``
+   times because the shift moves the contact point a little. The remaining contact-point slip is
+   reported (:attr:`TwinTrial.contact_slip_mm`).
+5. **Plates.** Ground reaction force = the SLIP leg force ``F (COP - COM) / L`` at the SLIP COP,
+   which is ``m (a_COM + g)`` of the whole body by construction (Newton's law for the whole body);
+   no free moment (the SLIP's force passes through the COM; the whole-body pattern's centroidal
+   angular momentum is not balanced by it, so Euler's law is *not* satisfied: the floating-base
+   residual *moment* is not zero, the residual *force* is). The COP's lateral position is the
+   stance leg's hip (as :func:`rspopt.inverse_dynamics.slip_contact`).
+
+Plate layout
+------------
+Seven plates 0.90 m long (x) by 0.60 m wide (z) (AMTI BP600900 size), their surfaces at y = 0,
+laid along the runway centre line (z = 0) with centres at the landing spots of the seven
+stances of the trial (``plate_length_m``, ``plate_width_m``): every stance lands on its own plate
+(the plates are placed where the twin lands, the way a lab moves the run-up so that the athlete
+hits the plates). Stance k is on plate k + 1.
+
+File frame and noise
+--------------------
+The C3D uses the usual z-up lab frame: file x = lab x (forward), file y = -lab z (left),
+file z = lab y (up); markers in mm; plates of type 2 (Fx, Fy, Fz in N, Mx, My, Mz in N mm about
+the plate centre, the force exerted on the body). Noise (seeded, :class:`TwinNoise`): Gaussian,
+SD ``marker_mm`` per marker coordinate, ``force_n`` per force channel and ``moment_n_m`` per
+moment channel (so the COP, computed from the moments by the reader, carries noise of about
+``moment_n_m / F_z``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline, PchipInterpolator
+
+from .dynamics import stance_terms
+from .errors import InputError
+from .human import LAB_FROM_MODEL, BladeGeometry, HumanModel, Prosthesis, build_human
+from .kinematics import Motion, align_com, body_trajectory, differentiate_motion
+from .params import GRAVITY_M_PER_S2, Biped, Subject, paper_subject, table1
+from .simulate import InitialState, SimulationSettings, simulate_sprint
+
+__all__ = [
+    "FILE_FROM_LAB",
+    "PATTERN_DEG",
+    "STANCE_PHASE",
+    "CONTACT_SITES",
+    "TwinNoise",
+    "TwinSettings",
+    "PlateLayout",
+    "TwinTrial",
+    "make_twin",
+    "write_twin_c3d",
+    "twin_human",
+    "twin_biped",
+    "slip_samples",
+    "STEADY_TOUCHDOWN",
+]
+
+FILE_FROM_LAB = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+"""p_file = FILE_FROM_LAB @ p_lab: file x forward, y left, z up (a proper rotation)."""
+
+STANCE_PHASE = 0.25
+"""Gait phase of liftoff in the pattern (stance is about a quarter of a sprint stride)."""
+
+PATTERN_DEG: Mapping[str, tuple[tuple[float, float], ...]] = {
+    # (phase, angle in deg); flexion positive, phase 0 = this leg's touchdown, 0.25 = liftoff.
+    "hip_flexion": ((0.0, 40.0), (0.12, 20.0), (0.25, -12.0), (0.45, 15.0), (0.7, 70.0), (0.88, 55.0)),
+    "knee_flexion": ((0.0, 20.0), (0.1, 35.0), (0.25, 20.0), (0.5, 115.0), (0.72, 70.0), (0.9, 15.0)),
+    "ankle_dorsiflexion": ((0.0, 0.0), (0.1, 15.0), (0.25, -25.0), (0.5, 0.0), (0.8, 5.0)),
+    "prosthetic_knee_flexion": ((0.0, 0.0), (0.25, 5.0), (0.5, 75.0), (0.75, 25.0), (0.9, 0.0)),
+    "elbow_flexion": ((0.0, 80.0), (0.25, 100.0), (0.5, 80.0), (0.75, 100.0)),
+}
+"""Keyframes of the assumed sprint pattern (periodic cubic splines through them)."""
+
+_TRUNK_LEAN_DEG = 8.0  # forward lean at the lumbar joint
+_ARM_SWING = 0.8  # shoulder flexion = -ARM_SWING x (the same side hip's flexion - its mean)
+
+STEADY_TOUCHDOWN = {"sprinter_1e90": (1.26, 0.06), "xtreme": (1.26, 0.06)}
+"""Touchdown angle theta0 (rad) and pre-compression L0 - H0 / sin(theta0) (m) of both legs for
+``touchdown="steady"``: found by a grid search over the simulator so that a few steps from the
+measured speed keep the speed and alternate regular steps (Table 1's own H0, theta0 make the
+paper's model alternate 0.6 m and 3-4 m steps and speed up)."""
+
+CONTACT_SITES = {"prosthetic": "r_blade_bottom", "intact": "l_mtp_sole"}
+"""Model sites put on the COP in stance (right transfemoral model)."""
+
+
+@dataclass(frozen=True)
+class TwinNoise:
+    """Measurement noise of the twin (Gaussian, zero mean; all zero gives the exact truth).
+
+    Attributes
+    ----------
+    marker_mm:
+        SD per marker coordinate, mm.
+    force_n:
+        SD per force channel (Fx, Fy, Fz) of each plate, N.
+    moment_n_m:
+        SD per moment channel (Mx, My, Mz about the plate centre) of each plate, N m.
+    """
+
+    marker_mm: float = 1.0
+    force_n: float = 5.0
+    moment_n_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("marker_mm", "force_n", "moment_n_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise InputError("must be a finite number >= 0", field=f"twin.noise.{name}", value=v)
+
+
+@dataclass(frozen=True)
+class TwinSettings:
+    """How a twin trial is made.
+
+    Attributes
+    ----------
+    recording:
+        Table 1 recording whose legs (and blade shape) the twin uses: ``"sprinter_1e90"`` or
+        ``"xtreme"``.
+    speed_m_per_s:
+        Horizontal COM speed at the start (the measured speed: 7.11 and 6.60 m/s); ``None``
+        takes the recording's.
+    n_stances:
+        Stances recorded (one per plate; 7 plates in the study).
+    touchdown:
+        ``"steady"``: the legs' L0, K, D from Table 1 with the touchdown rule of
+        :data:`STEADY_TOUCHDOWN` (a steady sprint); ``"table1"``: Table 1's H0 and theta0 too.
+    touchdown_vy_m_per_s:
+        Vertical COM velocity at the first touchdown, m/s (the simulation starts ``lead_in_s``
+        earlier on the ballistic arc that arrives there).
+    lead_in_s:
+        Flight recorded before the first touchdown, s.
+    marker_rate_hz, force_rate_hz:
+        Sampling rates (200 Hz and 2 kHz in the study); the force rate must be an integer
+        multiple of the marker rate (C3D stores whole analog samples per frame).
+    noise:
+        Measurement noise.
+    seed:
+        Seed of the noise.
+    plate_length_m, plate_width_m:
+        Plate size along x and z, m.
+    blend_s:
+        Time over which the contact correction fades in before touchdown and out after liftoff, s.
+    iterations:
+        Contact-correction / COM-alignment rounds.
+    """
+
+    recording: str = "sprinter_1e90"
+    speed_m_per_s: float | None = None
+    n_stances: int = 7
+    touchdown: str = "steady"
+    touchdown_vy_m_per_s: float = -0.7
+    lead_in_s: float = 0.05
+    marker_rate_hz: float = 200.0
+    force_rate_hz: float = 2000.0
+    noise: TwinNoise = field(default_factory=TwinNoise)
+    seed: int = 0
+    plate_length_m: float = 0.9
+    plate_width_m: float = 0.6
+    blend_s: float = 0.04
+    iterations: int = 3
+
+    def __post_init__(self) -> None:
+        if self.recording not in table1():
+            raise InputError(f"must be one of {', '.join(sorted(table1()))}", field="twin.recording", value=self.recording)
+        if self.speed_m_per_s is not None and not (math.isfinite(self.speed_m_per_s) and self.speed_m_per_s > 0):
+            raise InputError("must be > 0 m/s", field="twin.speed_m_per_s", value=self.speed_m_per_s)
+        if not (isinstance(self.n_stances, int) and 2 <= self.n_stances <= 20):
+            raise InputError("must be an integer in [2, 20]", field="twin.n_stances", value=self.n_stances)
+        if self.touchdown not in ("steady", "table1"):
+            raise InputError('must be "steady" or "table1"', field="twin.touchdown", value=self.touchdown)
+        if not math.isfinite(self.touchdown_vy_m_per_s):
+            raise InputError("must be finite", field="twin.touchdown_vy_m_per_s", value=self.touchdown_vy_m_per_s)
+        for name in ("lead_in_s", "marker_rate_hz", "force_rate_hz", "plate_length_m", "plate_width_m", "blend_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError("must be a finite number > 0", field=f"twin.{name}", value=v)
+        ratio = self.force_rate_hz / self.marker_rate_hz
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise InputError(f"must be an integer multiple of marker_rate_hz = {self.marker_rate_hz:g}",
+                             field="twin.force_rate_hz", value=self.force_rate_hz)
+        if not (isinstance(self.iterations, int) and 1 <= self.iterations <= 10):
+            raise InputError("must be an integer in [1, 10]", field="twin.iterations", value=self.iterations)
+
+    @property
+    def speed(self) -> float:
+        """The starting speed, m/s."""
+        return self.speed_m_per_s if self.speed_m_per_s is not None else table1()[self.recording].measured_speed_m_per_s
+
+
+@dataclass(frozen=True)
+class PlateLayout:
+    """Force plates on the floor (lab frame, surfaces at y = 0).
+
+    Attributes
+    ----------
+    centers_m:
+        ``(n_plates, 3)`` plate centres, m.
+    length_m, width_m:
+        Size along lab x and lab z, m.
+    """
+
+    centers_m: np.ndarray
+    length_m: float
+    width_m: float
+
+    def corners_lab_m(self, k: int) -> np.ndarray:
+        """``(4, 3)`` corners of plate ``k`` in the lab, ordered so the plate axes are the file's."""
+        c = self.centers_m[k]
+        hx, hz = self.length_m / 2, self.width_m / 2
+        # file x = lab x, file y = -lab z: c0 = (+x, +y_file) -> lab (+x, -z); the plate's
+        # local x = c0 - c1 and y = c0 - c3 are then the file's x and y (ezc3d's convention).
+        return c + np.array([[hx, 0, -hz], [-hx, 0, -hz], [-hx, 0, hz], [hx, 0, hz]])
+
+    def contains(self, k: int, point_m: np.ndarray) -> np.ndarray:
+        """Whether points ``(n, 3)`` lie on plate ``k``."""
+        d = np.abs(np.asarray(point_m) - self.centers_m[k])
+        return (d[..., 0] <= self.length_m / 2) & (d[..., 2] <= self.width_m / 2)
+
+
+@dataclass(frozen=True)
+class TwinTrial:
+    """A digital-twin trial: the truth and what the lab's instruments recorded.
+
+    Attributes
+    ----------
+    settings:
+        How it was made.
+    human:
+        The model it was made with.
+    biped:
+        The SLIP truth (the recording's Table 1 legs, the model's mass).
+    motion:
+        True whole-body motion at the marker frames (q, v, a).
+    marker_names:
+        The model's 77 marker labels.
+    markers_true_m, markers_m:
+        ``(n_frames, 77, 3)`` true and noisy (recorded) marker positions, lab frame, m.
+    com_m, com_velocity_m_per_s, com_acceleration_m_per_s2:
+        ``(n_frames, 3)`` SLIP COM (= the model's COM) at the frames.
+    stance_leg:
+        ``(n_frames,)`` leg on the ground per frame (``""`` in flight).
+    force_t_s:
+        ``(n_samples,)`` analog sample times, s.
+    plate_force_true_n, plate_force_n:
+        ``(n_samples, n_plates, 3)`` true and noisy force on the body, lab frame, N.
+    plate_cop_m:
+        ``(n_samples, n_plates, 3)`` true COP (NaN where the plate is unloaded), m.
+    plate_moment_noise_n_m:
+        ``(n_samples, n_plates, 3)`` noise added to the moment channels, N m (file axes).
+    layout:
+        The plates.
+    steps:
+        The SLIP steps: ``leg``, ``t_touchdown_s``, ``t_liftoff_s``, ``cop_m`` (n, 3) per stance.
+    contact_slip_mm:
+        Largest distance of a stance's contact site from its COP over the stance frames, mm.
+    """
+
+    settings: TwinSettings
+    human: HumanModel
+    biped: Biped
+    motion: Motion
+    marker_names: tuple[str, ...]
+    markers_true_m: np.ndarray
+    markers_m: np.ndarray
+    com_m: np.ndarray
+    com_velocity_m_per_s: np.ndarray
+    com_acceleration_m_per_s2: np.ndarray
+    stance_leg: np.ndarray
+    force_t_s: np.ndarray
+    plate_force_true_n: np.ndarray
+    plate_force_n: np.ndarray
+    plate_cop_m: np.ndarray
+    plate_moment_noise_n_m: np.ndarray
+    layout: PlateLayout
+    steps: dict
+    contact_slip_mm: float
+
+    @property
+    def t_s(self) -> np.ndarray:
+        """Marker frame times, s."""
+        return self.motion.t_s
+
+    @property
+    def mean_speed_m_per_s(self) -> float:
+        """Mean horizontal COM speed over the trial, m/s."""
+        return float((self.com_m[-1, 0] - self.com_m[0, 0]) / (self.t_s[-1] - self.t_s[0]))
+
+    def frame_samples(self) -> np.ndarray:
+        """Index of the analog sample at each marker frame."""
+        ratio = int(round(self.settings.force_rate_hz / self.settings.marker_rate_hz))
+        return np.arange(len(self.t_s)) * ratio
+
+    def newton_residual_n(self, *, noisy: bool = True) -> np.ndarray:
+        """``(n_frames, 3)`` summed plate force minus m (a_COM + g) of the model's motion, N.
+
+        The COM acceleration is recomputed from the motion with Pinocchio
+        (:func:`rspopt.kinematics.body_trajectory`), independently of the SLIP.
+        """
+        bt = body_trajectory(self.human, self.motion.q, self.motion.v, self.motion.a)
+        f = (self.plate_force_n if noisy else self.plate_force_true_n).sum(axis=1)[self.frame_samples()]
+        return f - bt.mass_kg * (bt.com_acceleration_m_per_s2 + np.array([0.0, GRAVITY_M_PER_S2, 0.0]))
+
+
+def twin_biped(settings: TwinSettings, mass_kg: float) -> Biped:
+    """The SLIP truth of a twin: Table 1 legs of the recording, touchdown rule per ``settings.touchdown``."""
+    rec = table1()[settings.recording]
+    if settings.touchdown == "table1":
+        return Biped(mass_kg, rec.prosthetic, rec.intact)
+    theta0, pre = STEADY_TOUCHDOWN[settings.recording]
+    legs = [replace(leg, H0=(leg.L0 - pre) * math.sin(theta0), theta0=theta0) for leg in (rec.prosthetic, rec.intact)]
+    return Biped(mass_kg, *legs)
+
+
+def twin_human(recording: str, subject: Subject | None = None) -> HumanModel:
+    """The ILEA model wearing the blade of a Table 1 recording (paper subject by default)."""
+    subject = paper_subject() if subject is None else subject
+    blade = BladeGeometry.xtreme() if recording == "xtreme" else BladeGeometry.sprinter_1e90()
+    return build_human(subject, prosthesis=Prosthesis(blade=blade))
+
+
+# --------------------------------------------------------------------------------------------
+# SLIP truth, exact at any time
+# --------------------------------------------------------------------------------------------
+
+
+def slip_samples(biped: Biped, steps, t: np.ndarray, start: np.ndarray, g: float = GRAVITY_M_PER_S2) -> dict[str, np.ndarray]:
+    """A simulated SLIP motion sampled exactly at times ``t`` (uniform rates, unlike events).
+
+    Parameters
+    ----------
+    biped:
+        The SLIP that was simulated.
+    steps:
+        Its :class:`rspopt.simulate.StepTable`; each stance is integrated again from its
+        touchdown state (DOP853, rtol 1e-11) through :func:`rspopt.dynamics.stance_terms`.
+    t:
+        ``(n,)`` sample times, s, from the simulation's start.
+    start:
+        Initial state ``(x, y, vx, vy)`` (flight until the first touchdown).
+    g:
+        Gravity, m/s^2.
+
+    Returns
+    -------
+    dict
+        ``state`` (n, 4) COM (x, y, vx, vy); ``acc`` (n, 2) COM acceleration; ``leg`` (n,) stance
+        leg index (0 prosthetic, 1 intact, -1 flight); ``cop_x`` (n,) (NaN in flight); ``force``
+        (n,) signed leg force F, N.
+    """
+    m = biped.mass_kg
+    n = len(t)
+    state = np.empty((n, 4))
+    acc = np.tile([0.0, -g], (n, 1))
+    leg_of = np.full(n, -1)
+    cop = np.full(n, np.nan)
+    force = np.zeros(n)
+    # Flight before the first touchdown and after each liftoff: exact ballistic arcs.
+    anchors = [(0.0, start)] + [(float(steps.t_liftoff_s[i]), steps.liftoff_state[i]) for i in range(len(steps.leg))]
+    for k, (t0, s0) in enumerate(anchors):
+        t1 = float(steps.t_touchdown_s[k]) if k < len(steps.leg) else np.inf
+        sel = (t >= t0) & (t < t1)
+        dt = t[sel] - t0
+        state[sel] = np.column_stack([s0[0] + s0[2] * dt, s0[1] + s0[3] * dt - 0.5 * g * dt**2,
+                                      np.full_like(dt, s0[2]), s0[3] - g * dt])
+    for i, legname in enumerate(steps.leg):
+        leg = biped.leg(legname)
+        cx = float(steps.cop_x_m[i])
+        ta, tb = float(steps.t_touchdown_s[i]), float(steps.t_liftoff_s[i])
+        sel = (t >= ta) & (t < tb)
+        if not sel.any():
+            continue
+
+        def rhs(_t, s, leg=leg, cx=cx):
+            _, _, _, ax, ay = stance_terms(s[0], s[1], s[2], s[3], cx, leg.L0, leg.K, leg.D, m, g)
+            return [s[2], s[3], ax, ay]
+
+        sol = solve_ivp(rhs, (ta, tb), steps.touchdown_state[i], method="DOP853", rtol=1e-11, atol=1e-12,
+                        t_eval=t[sel])
+        s = sol.y.T
+        _, _, F, ax, ay = stance_terms(s[:, 0], s[:, 1], s[:, 2], s[:, 3], cx, leg.L0, leg.K, leg.D, m, g)
+        state[sel] = s
+        acc[sel] = np.column_stack([ax, ay])
+        leg_of[sel] = 0 if legname == "prosthetic" else 1
+        cop[sel] = cx
+        force[sel] = F
+    return {"state": state, "acc": acc, "leg": leg_of, "cop_x": cop, "force": force}
+
+
+# --------------------------------------------------------------------------------------------
+# Whole-body pattern
+# --------------------------------------------------------------------------------------------
+
+
+def _periodic(keys: tuple[tuple[float, float], ...]) -> CubicSpline:
+    ph = np.array([k[0] for k in keys] + [1.0])
+    val = np.deg2rad([k[1] for k in keys] + [keys[0][1]])
+    return CubicSpline(ph, val, bc_type="periodic")
+
+
+def _leg_phase(t: np.ndarray, touchdowns: np.ndarray, liftoffs: np.ndarray) -> np.ndarray:
+    """Gait phase (unwrapped) of one leg: k at its k-th touchdown, k + STANCE_PHASE at liftoff."""
+    ev_t, ev_p = [], []
+    for k, (a, b) in enumerate(zip(touchdowns, liftoffs)):
+        ev_t += [a, b]
+        ev_p += [k, k + STANCE_PHASE]
+    ev_t, ev_p = np.array(ev_t), np.array(ev_p)
+    period = float(np.mean(np.diff(touchdowns))) if len(touchdowns) > 1 else 0.45
+    # Extend by one stride at each end so the record's edges have a phase too.
+    ev_t = np.concatenate([[ev_t[0] - period], ev_t, [ev_t[-1] + period * (1 - STANCE_PHASE)]])
+    ev_p = np.concatenate([[ev_p[0] - 1.0], ev_p, [ev_p[-1] + 1 - STANCE_PHASE]])
+    return PchipInterpolator(ev_t, ev_p, extrapolate=True)(t)
+
+
+def _pattern(human: HumanModel, phases: dict[str, np.ndarray]) -> np.ndarray:
+    """Configurations of the pattern (pelvis at the origin, upright) for each leg's phase."""
+    splines = {k: _periodic(v) for k, v in PATTERN_DEG.items()}
+    n = len(next(iter(phases.values())))
+    p = human.prosthetic_prefix
+    i_side = "l" if p == "r" else "r"
+    hip_mean = float(np.mean(splines["hip_flexion"](np.linspace(0, 1, 200))))
+    qs = np.empty((n, human.model.nq))
+    for k in range(n):
+        fp, fi = phases["prosthetic"][k] % 1.0, phases["intact"][k] % 1.0
+        hip_p, hip_i = float(splines["hip_flexion"](fp)), float(splines["hip_flexion"](fi))
+        angles = {
+            "lumbar": (math.radians(_TRUNK_LEAN_DEG), 0.0, 0.0),
+            # Hip flexion turns the thigh's distal end forwards: a negative angle about model y.
+            f"{p}_hip": (-hip_p, 0.0, 0.0),
+            f"{i_side}_hip": (-hip_i, 0.0, 0.0),
+            f"{i_side}_knee": (float(splines["knee_flexion"](fi)), 0.0, 0.0),
+            f"{i_side}_ankle": (-float(splines["ankle_dorsiflexion"](fi)), 0.0, 0.0),
+            f"{p}_knee": float(splines["prosthetic_knee_flexion"](fp)),
+            # Arms swing against the same side's leg.
+            f"{p}_shoulder": (_ARM_SWING * (hip_p - hip_mean), 0.0, 0.0),
+            f"{i_side}_shoulder": (_ARM_SWING * (hip_i - hip_mean), 0.0, 0.0),
+            f"{p}_elbow": (-float(splines["elbow_flexion"](fp)), 0.0, 0.0),
+            f"{i_side}_elbow": (-float(splines["elbow_flexion"](fi)), 0.0, 0.0),
+        }
+        qs[k] = human.configuration(base_position_m=np.zeros(3), base_rotation=LAB_FROM_MODEL, angles_rad=angles)
+    return qs
+
+
+def _contact_dofs(human: HumanModel, leg: str) -> np.ndarray:
+    """``(nv, r)`` map from the contact correction's r coordinates to the joint velocities.
+
+    Intact leg: hip (3), knee flexion, ankle flexion. Prosthetic leg: hip (3) and one uniform
+    bending of the blade (every blade joint flexes by the same angle, as a C-shaped blade bends
+    along its length); its knee stays locked in stance.
+    """
+    p = human.prosthetic_prefix
+    nv = human.model.nv
+    if leg == "prosthetic":
+        cols = [[i] for i in human.v_index(f"{p}_hip")] + [[int(human.v_index(j)[0]) for j in human.blade_joints]]
+    else:
+        s = "l" if p == "r" else "r"
+        cols = [[i] for i in human.v_index(f"{s}_hip")] + [[int(human.v_index(f"{s}_knee")[0])], [int(human.v_index(f"{s}_ankle")[0])]]
+    S = np.zeros((nv, len(cols)))
+    for c, rows in enumerate(cols):
+        S[rows, c] = 1.0
+    return S
+
+
+def _correct_contacts(human: HumanModel, q: np.ndarray, t: np.ndarray, stances: list[dict], blend_s: float) -> np.ndarray:
+    """Move each stance leg so that its contact site is at the COP (faded in and out around it).
+
+    The corrections of the two legs act on disjoint joints, so they are summed in the tangent
+    space; a leg's stances never overlap in time.
+    """
+    model = human.model
+    data = model.createData()
+    delta = np.zeros((len(t), model.nv))
+    for st in stances:
+        fid = model.getFrameId(CONTACT_SITES[st["leg"]])
+        dofs = _contact_dofs(human, st["leg"])
+        inside = np.flatnonzero((t >= st["t0"]) & (t < st["t1"]))
+        if inside.size == 0:
+            continue
+        for k in inside:
+            qk = q[k].copy()
+            for _ in range(30):
+                pin.framesForwardKinematics(model, data, qk)
+                r = data.oMf[fid].translation - st["cop"]
+                if np.linalg.norm(r) < 1e-8:
+                    break
+                J = pin.computeFrameJacobian(model, data, qk, fid, pin.LOCAL_WORLD_ALIGNED)[:3] @ dofs
+                # Damped least squares: the smallest joint change that moves the site onto the COP.
+                qk = pin.integrate(model, qk, -dofs @ (J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), r)))
+            delta[k] = pin.difference(model, q[k], qk)
+        # Outside the stance, continue the first and last corrections with their rate of change
+        # and fade them out (smooth step), so that the motion has no kink at the events.
+        i0, i1 = inside[0], inside[-1]
+        rate0 = (delta[inside[1]] - delta[i0]) / (t[inside[1]] - t[i0]) if inside.size > 1 else 0.0
+        rate1 = (delta[i1] - delta[inside[-2]]) / (t[i1] - t[inside[-2]]) if inside.size > 1 else 0.0
+        for k in np.flatnonzero((t > t[i0] - blend_s) & (t < t[i0])):
+            u = (t[k] - (t[i0] - blend_s)) / blend_s
+            delta[k] += u * u * (3 - 2 * u) * (delta[i0] + rate0 * (t[k] - t[i0]))
+        for k in np.flatnonzero((t > t[i1]) & (t < t[i1] + blend_s)):
+            u = 1.0 - (t[k] - t[i1]) / blend_s
+            delta[k] += u * u * (3 - 2 * u) * (delta[i1] + rate1 * (t[k] - t[i1]))
+    return np.array([pin.integrate(model, q[k], delta[k]) for k in range(len(t))])
+
+
+# --------------------------------------------------------------------------------------------
+# The trial
+# --------------------------------------------------------------------------------------------
+
+
+def make_twin(settings: TwinSettings | None = None, *, subject: Subject | None = None) -> TwinTrial:
+    """Generate a digital-twin sprint trial (see the module docstring for how).
+
+    Parameters
+    ----------
+    settings:
+        Recording, speed, rates, noise, seed, plates.
+    subject:
+        The subject (default the paper's ILEA: 66.5 kg, 1.68 m, right transfemoral).
+
+    Examples
+    --------
+    >>> trial = make_twin(TwinSettings(n_stances=3))          # doctest: +SKIP
+    >>> float(np.abs(trial.newton_residual_n(noisy=False)).max()) < 1e-6  # doctest: +SKIP
+    True
+    """
+    cfg = TwinSettings() if settings is None else settings
+    human = twin_human(cfg.recording, subject)
+    rec = table1()[cfg.recording]
+    g = GRAVITY_M_PER_S2
+    mass = human.total_mass_kg
+    biped = twin_biped(cfg, mass)
+    T = cfg.lead_in_s
+    vy0 = cfg.touchdown_vy_m_per_s + g * T
+    start = np.array([0.0, biped.prosthetic.H0 - vy0 * T + 0.5 * g * T * T, cfg.speed, vy0])
+    res = simulate_sprint(biped, InitialState(*start, "prosthetic"),
+                          SimulationSettings(finish_distance_m=4.0 * cfg.n_stances + 10.0, max_steps=cfg.n_stances + 2))
+    steps = res.steps
+    if len(steps.leg) < cfg.n_stances + 1 or res.fell:
+        raise InputError(f"the SLIP did not make {cfg.n_stances} stances at this speed ({res.outcome})",
+                         field="twin.speed_m_per_s", value=cfg.speed)
+    # Record until the middle of the flight after the last stance.
+    t_end = 0.5 * (steps.t_liftoff_s[cfg.n_stances - 1] + steps.t_touchdown_s[cfg.n_stances])
+    ratio = int(round(cfg.force_rate_hz / cfg.marker_rate_hz))
+    n_frames = int(math.floor(t_end * cfg.marker_rate_hz)) + 1
+    t_force = np.arange(n_frames * ratio) / cfg.force_rate_hz
+    t = t_force[::ratio]
+    fine = slip_samples(biped, steps, t_force, start, g)
+
+    p = human.prosthetic_prefix
+    lateral = {}
+    for leg, side in (("prosthetic", p), ("intact", "l" if p == "r" else "r")):
+        hip = next(b for b in human.bones if b.joint == f"{side}_hip")
+        lateral[leg] = -float(hip.origin_m[1])  # model y (left) is lab -z
+    stances = []
+    for i in range(cfg.n_stances):
+        leg = steps.leg[i]
+        stances.append({"leg": leg, "t0": float(steps.t_touchdown_s[i]), "t1": float(steps.t_liftoff_s[i]),
+                        "cop": np.array([float(steps.cop_x_m[i]), 0.0, lateral[leg]])})
+
+    # SLIP COM at the frames, lab frame (z = 0).
+    st, ac = fine["state"][::ratio], fine["acc"][::ratio]
+    com = np.column_stack([st[:, :2], np.zeros(n_frames)])
+    vcom = np.column_stack([st[:, 2:], np.zeros(n_frames)])
+    acom = np.column_stack([ac, np.zeros(n_frames)])
+
+    phases = {}
+    for leg in ("prosthetic", "intact"):
+        sel = [i for i in range(len(steps.leg)) if steps.leg[i] == leg]
+        phases[leg] = _leg_phase(t, steps.t_touchdown_s[sel], steps.t_liftoff_s[sel])
+    dt = 1.0 / cfg.marker_rate_hz
+    q = _pattern(human, phases)
+    motion = align_com(human, differentiate_motion(human, q, dt, cutoff_hz=None), com, vcom, acom)
+    base = motion.q
+    for _ in range(cfg.iterations):
+        q = _correct_contacts(human, base, t, stances, cfg.blend_s)
+        motion = align_com(human, differentiate_motion(human, q, dt, cutoff_hz=None), com, vcom, acom)
+        # The next round corrects the uncorrected pattern again, from the pelvis position where
+        # the corrected body sits, so corrections never accumulate and the COM shift shrinks.
+        base = _replace_base(base, motion.q)
+
+    bt = body_trajectory(human, motion.q, motion.v, motion.a)
+    data = human.model.createData()
+    slip = 0.0
+    for s_ in stances:
+        fid = human.model.getFrameId(CONTACT_SITES[s_["leg"]])
+        for k in np.flatnonzero((t >= s_["t0"]) & (t < s_["t1"])):
+            pin.framesForwardKinematics(human.model, data, motion.q[k])
+            slip = max(slip, 1e3 * float(np.linalg.norm(data.oMf[fid].translation - s_["cop"])))
+
+    # Plates: the SLIP's ground reaction at its COP, on the plate under the stance.
+    n_plates = cfg.n_stances
+    layout = PlateLayout(np.array([[s_["cop"][0], 0.0, 0.0] for s_ in stances]), cfg.plate_length_m, cfg.plate_width_m)
+    force = np.zeros((len(t_force), n_plates, 3))
+    cop = np.full((len(t_force), n_plates, 3), np.nan)
+    s2 = fine["state"]
+    for i, s_ in enumerate(stances):
+        sel = (t_force >= s_["t0"]) & (t_force < s_["t1"]) & (fine["leg"] >= 0)
+        F = fine["force"][sel]
+        dx, dy = s_["cop"][0] - s2[sel, 0], -s2[sel, 1]
+        L = np.hypot(dx, dy)
+        force[sel, i, 0] = F * dx / L
+        force[sel, i, 1] = F * dy / L
+        cop[sel, i] = s_["cop"]
+        if not layout.contains(i, s_["cop"][None])[0]:
+            raise InputError("a stance misses its plate", field="twin.plate_length_m", value=cfg.plate_length_m)
+    rng = np.random.default_rng(cfg.seed)
+    noise = cfg.noise
+    markers = bt.marker_positions_m + 1e-3 * noise.marker_mm * rng.standard_normal(bt.marker_positions_m.shape)
+    force_noisy = force + noise.force_n * rng.standard_normal(force.shape)
+    moment_noise = noise.moment_n_m * rng.standard_normal(force.shape)
+    step_info = {
+        "leg": tuple(s_["leg"] for s_ in stances),
+        "t_touchdown_s": np.array([s_["t0"] for s_ in stances]),
+        "t_liftoff_s": np.array([s_["t1"] for s_ in stances]),
+        "cop_m": np.array([s_["cop"] for s_ in stances]),
+    }
+    leg_names = np.array(["", "prosthetic", "intact"], dtype=object)
+    return TwinTrial(cfg, human, biped, motion, human.markers.names, bt.marker_positions_m, markers, com, vcom, acom,
+                     leg_names[fine["leg"][::ratio] + 1], t_force, force, force_noisy, cop, moment_noise, layout,
+                     step_info, slip)
+
+
+def _replace_base(q_pattern: np.ndarray, q_aligned: np.ndarray) -> np.ndarray:
+    """The pattern's joint angles with the aligned motion's pelvis position."""
+    out = q_pattern.copy()
+    out[:, :3] = q_aligned[:, :3]
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# C3D
+# --------------------------------------------------------------------------------------------
+
+
+def write_twin_c3d(trial: TwinTrial, path: str | Path, *, noisy: bool = True) -> Path:
+    """Write a twin trial as a C3D file: 77 markers (mm) and type-2 force plates (N, N mm).
+
+    ``rspopt.export.write_c3d`` writes markers and plain analog channels but no
+    ``FORCE_PLATFORM`` group, so the plates are written here with ezc3d directly.
+
+    Parameters
+    ----------
+    trial:
+        The trial.
+    path:
+        The ``.c3d`` file.
+    noisy:
+        Write the recorded (noisy) data; ``False`` writes the exact truth.
+    """
+    import ezc3d
+
+    cfg = trial.settings
+    markers = trial.markers_m if noisy else trial.markers_true_m
+    force = trial.plate_force_n if noisy else trial.plate_force_true_n
+    n_frames, n_markers, _ = markers.shape
+    n_plates = force.shape[1]
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [cfg.marker_rate_hz]
+    c["parameters"]["POINT"]["LABELS"]["value"] = tuple(trial.marker_names)
+    c["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    c["parameters"]["POINT"]["DESCRIPTIONS"]["value"] = tuple(m.description[:60] for m in trial.human.markers.markers)
+    pts = np.ones((4, n_markers, n_frames))
+    pts[:3] = np.transpose(1e3 * markers @ FILE_FROM_LAB.T, (2, 1, 0))
+    c["data"]["points"] = pts
+    channels, labels, units = [], [], []
+    for k in range(n_plates):
+        centre = trial.layout.centers_m[k]
+        f_file = force[:, k] @ FILE_FROM_LAB.T
+        cop_file = np.where(np.isfinite(trial.plate_cop_m[:, k]), trial.plate_cop_m[:, k], centre) @ FILE_FROM_LAB.T
+        r = cop_file - FILE_FROM_LAB @ centre
+        r[:, 2] = 0.0  # the COP is on the surface; the plate origin is its surface centre
+        # Moments about the centre of the true force at the true COP, plus the channels' noise.
+        moment = np.cross(r, trial.plate_force_true_n[:, k] @ FILE_FROM_LAB.T)
+        if noisy:
+            moment = moment + trial.plate_moment_noise_n_m[:, k]
+        channels += [f_file, 1e3 * moment]
+        labels += [f"F{a}{k + 1}" for a in "xyz"] + [f"M{a}{k + 1}" for a in "xyz"]
+        units += ["N"] * 3 + ["Nmm"] * 3
+    c["parameters"]["ANALOG"]["RATE"]["value"] = [cfg.force_rate_hz]
+    c["parameters"]["ANALOG"]["LABELS"]["value"] = tuple(labels)
+    c["parameters"]["ANALOG"]["UNITS"]["value"] = tuple(units)
+    c["data"]["analogs"] = np.concatenate(channels, axis=1).T[None]
+
+    def put(name, value, integer):
+        c.add_parameter("FORCE_PLATFORM", name, np.asarray(value, float))
+        if integer:  # ezc3d stores added numbers as floats; the plate parameters must be INT
+            entry = c["parameters"]["FORCE_PLATFORM"][name]
+            entry["type"] = 2
+            entry["value"] = np.asarray(value, int)
+
+    corners = np.stack([1e3 * trial.layout.corners_lab_m(k) @ FILE_FROM_LAB.T for k in range(n_plates)], axis=2)
+    put("USED", [n_plates], True)
+    put("TYPE", [2] * n_plates, True)
+    put("ZERO", [1, 0], True)
+    put("CORNERS", np.transpose(corners, (1, 0, 2)), False)  # (axis, corner, plate)
+    put("ORIGIN", np.zeros((3, n_plates)), False)
+    put("CHANNEL", (np.arange(6 * n_plates) + 1).reshape(n_plates, 6).T, True)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    c.write(str(path))
+    return path
