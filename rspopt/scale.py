@@ -150,7 +150,7 @@ def _step(node: Any, key: str | int, upto: Sequence[str | int]) -> Any:
             raise LookupError(f"{_show(upto)} does not exist")
         return node[key]
     if not isinstance(node, dict) or key not in node:
-        raise LookupError(f"{_show(upto)} does not exist in the problem")
+        raise LookupError(f"{_show(upto)} does not exist")
     return node[key]
 
 
@@ -325,7 +325,7 @@ def _parse_parameter(t: Table, method: str, root: Mapping[str, Any], base_dir: P
     try:
         _walk(root, keys)
     except LookupError as err:
-        raise t.error("path", f"not in the problem: {err}", text) from None
+        raise t.error("path", f"not in the problem ({err})", text) from None
     if method == "grid":
         if t.has("values"):
             values = _scalar_values(t)

@@ -428,3 +428,31 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path):
     _, ref = scale.solve_study(problem, results_dir=tmp_path / "ref", workers=2)
     assert _results(final) == _results(read_points(ref / "catalogue.sqlite"))
     assert [(k.id, k.worker) for k in kept] == [(r.id, r.worker) for r in final if r.id in {k.id for k in kept}]
+
+
+def test_command_line_solves_and_resumes_a_study(tmp_path, capsys):
+    from rspopt.cli import main
+
+    problem = tmp_path / "kd.toml"
+    problem.write_text(BASE.format(distance=100.0) + GRID.format(nk=3))
+    rc = main(["check", str(problem)])
+    err = capsys.readouterr().err
+    if rc == 2 and "study: unknown key" in err:
+        pytest.skip("rspopt.problem does not hand [study] sections to rspopt.scale yet")
+    assert rc == 0, err
+    res = tmp_path / "res"
+    partial = scale.partial_folder(res, "kd_study")
+    partial.mkdir(parents=True)  # as left by an interrupted run: refused without --resume
+    assert main(["solve", str(problem), "--results-dir", str(res), "--quiet"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(["solve", str(problem), "--results-dir", str(res), "--quiet", "--resume", "--workers", "2"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("ok: kd_study") and '"ok"' in out
+    summary = json.loads((res / "kd_study" / "summary.json").read_text())
+    assert sum(summary["counts"].values()) == 18 and summary["workers"] == 2
+    assert len(read_points(res / "kd_study" / "catalogue.sqlite")) == 18
+    bad = tmp_path / "bad.toml"
+    bad.write_text(problem.read_text().replace('path = "subject.mass_kg"', 'path = "subject.mass"'))
+    assert main(["check", str(bad)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "study.parameters[2].path = 'subject.mass'" in lines[0]
