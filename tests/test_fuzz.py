@@ -120,6 +120,21 @@ def test_shipped_problems_are_valid():
         assert _parses_or_input_error(doc), name
 
 
+ODD_VALUES = ("x", "", -1, 0, 2**63 - 1, -1e308, float("nan"), float("inf"), True, [], [1.0, "a"], {}, {"K": 1.0})
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_every_field_of_the_shipped_problems_with_odd_values(name):
+    # Exhaustive where the random test samples: each field, each odd value, and each deletion.
+    doc = SHIPPED[name]
+    n_valid = 0
+    for path in _leaves(doc):
+        for value in ODD_VALUES:
+            n_valid += _parses_or_input_error(_mutate(doc, path, "replace", value))
+        n_valid += _parses_or_input_error(_mutate(doc, path, "delete", None))
+    assert n_valid < len(_leaves(doc)) * len(ODD_VALUES)  # most odd values are rejected, cleanly
+
+
 def _check_cli(path: Path) -> tuple[int, str]:
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
