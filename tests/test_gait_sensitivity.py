@@ -168,3 +168,26 @@ def test_periodic_codesign_sensitivity_matches_central_differences():
                      .solve(p0, x0=tight.x, lam_g0=tight.lam_g, lam_x0=tight.lam_x).require_success())
     assert sens.df_dbound_x[k_int] == pytest.approx((moved[0].f - moved[1].f) / (2 * h), rel=1e-4)
     assert sens.dx_dbounds[k, 0] == pytest.approx((moved[0].x[k] - moved[1].x[k]) / (2 * h), rel=1e-4)
+
+
+def test_sprint_sensitivity_to_the_bounds_it_sits_on():
+    # Force-limited optimum on K_min: the prices of the stiffness floor and of the force limit.
+    rec = table1_recording("sprinter_1e90")
+    athlete = Biped(66.5, rec.prosthetic, rec.intact)
+    prob = SprintCodesignProblem(athlete, InitialState.at_touchdown(athlete, 7.11), max_blade_force_n=3550.0)
+    settings = SprintSolverSettings(discretisation=SprintDiscretisation(4, 8), grid=(61, 21))
+    sol = solve_sprint_codesign(prob, settings=settings).require_success()
+    assert sol.active_design == ("K_min", "max_blade_force")
+    named = sprint_sensitivity(sol)
+    nlp = ParametricNLP.of(sol.nlp)
+    g = np.array(ca.Function("g", [nlp.x, nlp.p], [nlp.g])(sol.x, sol.nlp.p0)).ravel()
+    psol = from_solution(sol.nlp.p0, sol.sprint_time_s, sol.x, sol.lam_g, sol.lam_x, g, status=sol.status)
+    solver = ParametricSolver(nlp, warm_start=True)
+    for name in ("K_min_n_per_m", "max_blade_force_n"):
+        i = PARAMETER_NAMES.index(name)
+        fd_f, fd_x = finite_difference_sensitivity(solver, psol, i)
+        assert named.sprint_time[i] == pytest.approx(fd_f, rel=1e-4)
+        assert named.D[i] == pytest.approx(fd_x[sol.nlp.index_D] * sol.nlp.scale_D, rel=1e-4)
+    i = PARAMETER_NAMES.index("K_min_n_per_m")
+    assert named.K[i] == pytest.approx(1.0, rel=1e-9)  # K* follows its active floor
+    assert named.sprint_time[PARAMETER_NAMES.index("max_blade_force_n")] < 0
