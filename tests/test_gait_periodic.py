@@ -94,6 +94,19 @@ def test_intact_first_schedule(sprinter) -> None:
     assert np.max(np.abs(err)) < 1e-6
 
 
+def test_per_leg_control_bounds_hold(sprinter, nlp) -> None:
+    control = TouchdownControl(intact_angle_bounds_rad=(1.30, 1.32))
+    problem = PeriodicGaitProblem(sprinter, schedule=SCHEDULE, control=control)
+    sol = solve_periodic_gait(problem, transcription=nlp)
+    if sol.success:
+        assert 1.30 - 1e-9 <= sol.legs["intact"].theta0 <= 1.32 + 1e-9
+        assert np.max(np.abs(reintegrate(sol, 2))) < 1e-6
+    else:
+        assert sol.worst_family
+    with pytest.raises(InputError, match="intact_angle_bounds_rad"):
+        TouchdownControl(intact_angle_bounds_rad=(1.3, 1.6))
+
+
 def test_schedule_mismatch_is_an_input_error(sprinter, nlp) -> None:
     with pytest.raises(InputError, match="schedule"):
         nlp.solve(PeriodicGaitProblem(sprinter))

@@ -56,6 +56,19 @@ def test_standard_slip_multiplier_matches_the_simulator(nlp, angle_deg, stable) 
     assert fl.stable is stable
 
 
+def test_second_periodic_gait_at_68_deg_is_found_and_labelled(nlp) -> None:
+    # Periodic SLIP gaits are not unique: started near a 1.34 m apex the NLP finds the other,
+    # unstable fixed point of the apex map, and says which one by its apex height.
+    problem = standard_slip(68.0)
+    guess = nlp.initial_guess(problem, apex_rise_m=1.337 - problem.biped.prosthetic.H0)
+    sol = nlp.solve(problem, initial_guess=guess).require_success()
+    apex = sol.apex_heights_m[0]
+    assert apex == pytest.approx(1.3377, abs=1e-3) and f"{apex:.4f}" in sol.message
+    assert abs(apex_map(problem, apex) - apex) < 1e-6
+    fl = floquet_multipliers(sol, problem, transcription=nlp)
+    assert not fl.stable and fl.nontrivial[0].real == pytest.approx(1.687, abs=1e-2)
+
+
 def test_damped_gait_multipliers_are_not_structural() -> None:
     th = math.radians(68.0)
     leg = LegParams(1.0, 2.0e4, 50.0, math.sin(th) - 0.01, th)

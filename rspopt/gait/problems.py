@@ -70,18 +70,37 @@ class TouchdownControl:
         Bounds on the COM height at touchdown H0, m.
     angle_bounds_rad:
         Bounds on the leg angle to the ground at touchdown theta0, rad.
+    prosthetic_height_bounds_m, prosthetic_angle_bounds_rad, intact_height_bounds_m, intact_angle_bounds_rad:
+        Per-leg bounds that replace the two above for that leg (absent = the common bounds).
     """
 
     free: bool = True
     height_bounds_m: tuple[float, float] = (0.80, 1.06)
     angle_bounds_rad: tuple[float, float] = (1.10, 1.50)
+    prosthetic_height_bounds_m: tuple[float, float] | None = None
+    prosthetic_angle_bounds_rad: tuple[float, float] | None = None
+    intact_height_bounds_m: tuple[float, float] | None = None
+    intact_angle_bounds_rad: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "height_bounds_m", _pair("control.height_bounds_m", self.height_bounds_m, positive=True))
-        lo, hi = _pair("control.angle_bounds_rad", self.angle_bounds_rad, positive=True)
-        if hi >= math.pi / 2:
-            raise InputError("touchdown angle must stay below pi/2 rad", field="control.angle_bounds_rad", value=self.angle_bounds_rad)
-        object.__setattr__(self, "angle_bounds_rad", (lo, hi))
+        for name in ("height_bounds_m", "prosthetic_height_bounds_m", "intact_height_bounds_m"):
+            v = getattr(self, name)
+            if v is not None or name == "height_bounds_m":
+                object.__setattr__(self, name, _pair(f"control.{name}", v, positive=True))
+        for name in ("angle_bounds_rad", "prosthetic_angle_bounds_rad", "intact_angle_bounds_rad"):
+            v = getattr(self, name)
+            if v is None and name != "angle_bounds_rad":
+                continue
+            lo, hi = _pair(f"control.{name}", v, positive=True)
+            if hi >= math.pi / 2:
+                raise InputError("touchdown angle must stay below pi/2 rad", field=f"control.{name}", value=v)
+            object.__setattr__(self, name, (lo, hi))
+
+    def bounds(self, leg: str) -> tuple[tuple[float, float], tuple[float, float]]:
+        """``(height bounds m, angle bounds rad)`` of ``leg``."""
+        h = getattr(self, f"{leg}_height_bounds_m", None) or self.height_bounds_m
+        a = getattr(self, f"{leg}_angle_bounds_rad", None) or self.angle_bounds_rad
+        return h, a
 
 
 @dataclass(frozen=True)

@@ -67,6 +67,9 @@ class TranscriptionSettings:
     mu_init:
         Ipopt's initial barrier parameter for a cold start. The simulator guess is good, so a
         smaller value than Ipopt's 0.1 saves iterations.
+    mu_strategy:
+        Ipopt's barrier update (``"adaptive"``: about a third fewer iterations here than
+        ``"monotone"``).
     tolerance:
         Ipopt ``tol`` and ``constr_viol_tol``; also the violation above which a returned point
         is not a success.
@@ -78,6 +81,7 @@ class TranscriptionSettings:
     tolerance: float = 1e-9
     max_iterations: int = 300
     mu_init: float = 1e-3
+    mu_strategy: str = "adaptive"
 
     def __post_init__(self) -> None:
         n = self.rk4_steps_per_interval
@@ -256,7 +260,7 @@ class GaitTranscription:
             tol = self.settings.tolerance
             ipopt = {"print_level": 0, "sb": "yes", "tol": tol, "constr_viol_tol": tol,
                      "max_iter": self.settings.max_iterations, "linear_solver": "mumps",
-                     "mu_init": self.settings.mu_init}
+                     "mu_init": self.settings.mu_init, "mu_strategy": self.settings.mu_strategy}
             if warm:
                 # Start close to the previous optimum: small barrier, keep the multipliers.
                 ipopt.update({"warm_start_init_point": "yes", "mu_init": 1e-6, "warm_start_bound_push": 1e-9,
@@ -307,8 +311,9 @@ class GaitTranscription:
                 put(f"K:{leg}", lp.K, lp.K)
                 put(f"D:{leg}", lp.D, lp.D)
             if problem.control.free:
-                put(f"h:{leg}", *problem.control.height_bounds_m)
-                put(f"theta:{leg}", *problem.control.angle_bounds_rad)
+                hb, ab = problem.control.bounds(leg)
+                put(f"h:{leg}", *hb)
+                put(f"theta:{leg}", *ab)
             else:
                 put(f"h:{leg}", lp.H0, lp.H0)
                 put(f"theta:{leg}", lp.theta0, lp.theta0)
@@ -376,10 +381,10 @@ class GaitTranscription:
             # The nominal touchdown rule may inject far more energy than the legs dissipate (the
             # paper's model accelerates): guess from the same angles with almost no spring
             # pre-compression, which is nearly periodic, and let the NLP choose the control.
-            def relaxed(leg: LegParams) -> LegParams:
-                lo, hi = problem.control.height_bounds_m
+            def relaxed(leg: LegParams, role: str) -> LegParams:
+                lo, hi = problem.control.bounds(role)[0]
                 return leg.with_(H0=min(max(leg.L0 * math.sin(leg.theta0) - 2e-3, lo), hi, leg.L0 * math.sin(leg.theta0)))
-            b = Biped(b.mass_kg, relaxed(b.prosthetic), relaxed(b.intact))
+            b = Biped(b.mass_kg, relaxed(b.prosthetic, "prosthetic"), relaxed(b.intact, "intact"))
             first = b.leg(sch.first_leg)
         sim_biped = b if len(sch.legs) == 2 else Biped(b.mass_kg, first, first)
         sim_first = sch.first_leg if len(sch.legs) == 2 else "prosthetic"
