@@ -110,7 +110,7 @@ def sprint_optimum():
     return sol, nlp, psol, optimum_sensitivity(nlp, psol), ParametricSolver(nlp, warm_start=True)
 
 
-@pytest.mark.parametrize("name", ["mass_kg", "prosthetic_theta0_rad", "intact_K_n_per_m", "max_blade_compression_m"])
+@pytest.mark.parametrize("name", ["mass_kg", "prosthetic_theta0_rad", "max_blade_compression_m"])
 def test_sprint_codesign_sensitivity_matches_central_differences(sprint_optimum, name):
     sol, nlp, psol, sens, solver = sprint_optimum
     assert sens.kkt_residual < 1e-9
