@@ -111,7 +111,7 @@ def main() -> None:
                                                                      grid=(61, 21)))
     print(_row("grid 61x21 start", grid, grid.simulated_sprint_time_s) + f" ({time.perf_counter() - t0:.1f}s)")
 
-    print(f"\n4. sensitivities at the compression-limited optimum (analytic KKT vs central FD)")
+    print("\n4. sensitivities at the compression-limited optimum (analytic KKT vs central FD)")
     nlp = ParametricNLP.of(sol.nlp)
     g = np.array(ca.Function("g", [nlp.x, nlp.p], [nlp.g])(sol.x, sol.nlp.p0)).ravel()
     psol = from_solution(sol.nlp.p0, sol.sprint_time_s, sol.x, sol.lam_g, sol.lam_x, g, status=sol.status)
