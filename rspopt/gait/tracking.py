@@ -342,14 +342,14 @@ def simulated_stances(
             continue
         s = traj.state[sel]
         cop = np.column_stack([np.full(sel.size, st.cop_x_m[i]), np.zeros(sel.size)])
-        L, Ld, F, _, _ = stance_terms_np(s, cop[:, 0], lp, m, g)
+        L, Ld, F, _, _ = _stance_terms_np(s, cop[:, 0], lp, m, g)
         grf = (cop - s[:, :2]) * (F / L)[:, None]
         out.append(Stance(leg=leg, t_s=traj.t_s[sel], length_m=L, length_rate_m_per_s=Ld, force_n=F,
                           com_m=s[:, :2].copy(), cop_m=cop, grf_n=grf, source=f"simulation step {i}"))
     return out
 
 
-def stance_terms_np(s: np.ndarray, cop_x: np.ndarray, leg: LegParams, m: float, g: float):
+def _stance_terms_np(s: np.ndarray, cop_x: np.ndarray, leg: LegParams, m: float, g: float):
     """:func:`rspopt.dynamics.stance_terms` on ``(n, 4)`` state arrays."""
     from ..dynamics import stance_terms
     return stance_terms(s[:, 0], s[:, 1], s[:, 2], s[:, 3], cop_x, leg.L0, leg.K, leg.D, m, g)
