@@ -31,7 +31,7 @@ from typing import Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from ..dynamics import stance_rhs_function
+from ..dynamics import stance_rhs_function, stance_terms
 from ..errors import InputError, SolverFailure
 from ..identify import closed_form_fit
 from ..params import GRAVITY_M_PER_S2, LegParams
@@ -351,5 +351,4 @@ def simulated_stances(
 
 def _stance_terms_np(s: np.ndarray, cop_x: np.ndarray, leg: LegParams, m: float, g: float):
     """:func:`rspopt.dynamics.stance_terms` on ``(n, 4)`` state arrays."""
-    from ..dynamics import stance_terms
     return stance_terms(s[:, 0], s[:, 1], s[:, 2], s[:, 3], cop_x, leg.L0, leg.K, leg.D, m, g)
