@@ -221,7 +221,8 @@ class GaitTranscription:
             k += N
         for leg in legs:
             con(f"stance_force:{leg}", ca.vertcat(*forces[leg]) / weight)
-            con(f"compression:{leg}", ca.vertcat(*lengths[leg]) - L0[leg])
+            if leg == "prosthetic":  # only the blade has a deflection limit
+                con(f"compression:{leg}", ca.vertcat(*lengths[leg]) - L0[leg])
             con("touchdown_tension", h[leg] - L0[leg] * ca.sin(th[leg]))  # no pull at touchdown
         s0, s1 = S[0], S[-1]
         con("periodicity_vx", s1[2] - s0[2])
