@@ -88,3 +88,14 @@ def test_contradictory_limit_is_reported_not_returned(problem, nlp) -> None:
     sol = solve_codesign(bad, transcription=nlp)
     assert not sol.success and sol.status != "Solve_Succeeded"
     assert sol.worst_family and sol.worst_family in sol.message
+
+
+def test_codesign_continuation_over_speed(problem, nlp, comparison) -> None:
+    from rspopt.gait.stability import continuation
+
+    speeds = [6.9, 7.0, 7.11, 7.2]
+    res = continuation(lambda v: problem.gait.with_(speed_m_per_s=v), speeds, transcription=nlp, design=problem.design)
+    assert res.all_succeeded
+    K = [s.K for s in res.solutions]
+    assert all(a > b for a, b in zip(K, K[1:]))  # faster running wants a softer blade here
+    assert K[2] == pytest.approx(comparison.optimum.K, rel=1e-6)  # the warm-started branch is the optimum

@@ -110,3 +110,12 @@ def test_per_leg_control_bounds_hold(sprinter, nlp) -> None:
 def test_schedule_mismatch_is_an_input_error(sprinter, nlp) -> None:
     with pytest.raises(InputError, match="schedule"):
         nlp.solve(PeriodicGaitProblem(sprinter))
+
+
+def test_two_strides_repeat_after_four_steps(sprinter) -> None:
+    sch = StrideSchedule.biped(n_strides=2, n_intervals=3, stance_bounds_s=(0.10, 0.30), flight_bounds_s=(0.10, 0.50))
+    problem = PeriodicGaitProblem(sprinter, schedule=sch, objective=GaitObjective(effort_weight=1.0))
+    sol = solve_periodic_gait(problem).require_success()
+    assert [p.leg for p in sol.phases if p.kind == "stance"] == ["prosthetic", "intact"] * 2
+    # Three intervals of ten RK4 steps per stance: coarser, so the agreement is looser.
+    assert np.max(np.abs(reintegrate(sol, 4))) < 5e-6
