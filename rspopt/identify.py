@@ -34,6 +34,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError, SolverFailure
+from .ipopt import converged
 from .params import LegParams
 from .stance import Stance
 
@@ -382,7 +383,7 @@ def _solve_nlp(data: _LegData, bounds: IdentifyBounds, max_iter: int) -> dict[st
         "values": values,
         "scale": scale,
         "status": str(stats["return_status"]),
-        "success": bool(stats["success"]),
+        "success": converged(str(stats["return_status"])),
         "iterations": int(stats["iter_count"]),
         "solve_time_s": wall,
         "constraint_violation": float(inf_pr[-1]) if len(inf_pr) else 0.0,

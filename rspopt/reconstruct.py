@@ -67,6 +67,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError, SolverFailure
+from .ipopt import converged
 
 if TYPE_CHECKING:
     from .simulate import Trajectory
@@ -742,7 +743,7 @@ def _ipopt(name: str, x: ca.SX | ca.MX, f: ca.SX | ca.MX, x0: np.ndarray, max_it
     inf_pr = st.get("iterations", {}).get("inf_pr", [0.0])
     return np.asarray(sol["x"]).ravel(), {
         "status": str(st["return_status"]),
-        "success": bool(st["success"]),
+        "success": converged(str(st["return_status"])),
         "iterations": int(st["iter_count"]),
         "solve_time_s": wall,
         "constraint_violation": float(inf_pr[-1]) if len(inf_pr) else 0.0,

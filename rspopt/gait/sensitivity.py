@@ -35,6 +35,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from ..errors import InputError, SolverFailure
+from ..ipopt import converged
 
 __all__ = [
     "ParametricNLP",
@@ -46,7 +47,6 @@ __all__ = [
     "from_solution",
 ]
 
-_IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 @dataclass(frozen=True)
@@ -171,7 +171,7 @@ class ParametricSolver:
         st = self._solver.stats()
         status = str(st.get("return_status", "unknown"))
         return ParametricSolution(
-            success=status in _IPOPT_SUCCESS, status=status, iterations=int(st.get("iter_count", -1)),
+            success=converged(status), status=status, iterations=int(st.get("iter_count", -1)),
             solve_time_s=dt, p=np.asarray(p, dtype=float).copy(), f=float(out["f"]),
             x=np.array(out["x"]).ravel(), lam_g=np.array(out["lam_g"]).ravel(),
             lam_x=np.array(out["lam_x"]).ravel(), g=np.array(out["g"]).ravel(),
@@ -335,7 +335,7 @@ def from_solution(p: np.ndarray, f: float, x: np.ndarray, lam_g: np.ndarray, lam
                   g: np.ndarray, *, status: str = "Solve_Succeeded", iterations: int = 0,
                   solve_time_s: float = 0.0) -> ParametricSolution:
     """A :class:`ParametricSolution` from a solve done elsewhere (e.g. a co-design result)."""
-    return ParametricSolution(success=status in _IPOPT_SUCCESS, status=status, iterations=iterations,
+    return ParametricSolution(success=converged(status), status=status, iterations=iterations,
                               solve_time_s=solve_time_s, p=np.asarray(p, dtype=float).copy(), f=float(f),
                               x=np.asarray(x, dtype=float), lam_g=np.asarray(lam_g, dtype=float),
                               lam_x=np.asarray(lam_x, dtype=float), g=np.asarray(g, dtype=float))

@@ -37,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import InputError, SolverFailure
+from ..ipopt import converged
 from ..params import GRAVITY_M_PER_S2, Biped
 from ..simulate import InitialState, SimulationSettings, SprintResult, simulate_sprint, sprint_time_grid
 from ..dynamics import stance_rhs_function
@@ -331,7 +332,7 @@ class SprintSolution:
     Attributes
     ----------
     success:
-        Ipopt reported success (``Solve_Succeeded`` or ``Solved_To_Acceptable_Level``) *and* the
+        Ipopt converged (:func:`rspopt.ipopt.converged`: ``Solve_Succeeded``) *and* the
         constraint violation is within tolerance.
     status:
         Ipopt's ``return_status``.
@@ -642,7 +643,6 @@ def _initial_guess(problem, schedule, guess, disc, interval, blocks) -> np.ndarr
     return np.concatenate(out)
 
 
-_IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 def _violation(gv: np.ndarray, xv: np.ndarray, nlp: SprintNLP) -> float:
@@ -808,7 +808,7 @@ def _solution(problem, nlp, out, stats, solve_time, build_time, sim_settings, lb
     nlp_fixed = replace(nlp, lbx=lbx, ubx=ubx)
     viol = _violation(gv, xv, nlp_fixed)
     status = str(stats.get("return_status", "unknown"))
-    success = status in _IPOPT_SUCCESS and viol <= 1e-6
+    success = converged(status) and viol <= 1e-6
     t_sprint, T, Tf, pkF, pkc = (np.array(v).ravel() for v in nlp.outputs(xv, nlp.p0))
     K = float(xv[nlp.index_K] * nlp.scale_K)
     D = float(xv[nlp.index_D] * nlp.scale_D)

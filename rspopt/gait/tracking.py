@@ -33,6 +33,7 @@ import numpy as np
 
 from ..dynamics import stance_rhs_function, stance_terms
 from ..errors import InputError, SolverFailure
+from ..ipopt import converged
 from ..identify import closed_form_fit
 from ..params import GRAVITY_M_PER_S2, LegParams
 from ..simulate import SprintResult
@@ -41,7 +42,6 @@ from .integrators import stance_interval
 
 __all__ = ["TrackingBounds", "TrackingSettings", "TrackingFit", "fit_tracking", "simulated_stances"]
 
-_IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 # Ipopt sees every leg parameter as an O(1) number: value = scale * variable.
 _SCALES = {"L0": 1.0, "K": 1.0e4, "D": 10.0, "H0": 1.0, "theta0": 1.0}
 _NAMES = ("L0", "K", "D", "H0", "theta0")
@@ -278,7 +278,7 @@ def fit_tracking(
     xv = np.array(out["x"]).ravel()
     gv = np.array(out["g"]).ravel()
     viol = float(max(np.max(np.maximum(np.array(lbg) - gv, 0)), np.max(np.maximum(gv - np.array(ubg), 0))))
-    success = status in _IPOPT_SUCCESS and viol <= 1e-6
+    success = converged(status) and viol <= 1e-6
 
     evaluate = ca.Function("tracking_outputs", [x], [*model_com, *model_F,
                                                      *[ca.vertcat(*[legvars[l][nm] for nm in _NAMES]) for l in labels]])
