@@ -398,12 +398,13 @@ def main() -> None:
         else:
             parts.append(f"scipy root at rspopt's control (exact DOP853 stride map): initial velocity differs by {dscipy:.1e} m/s")
         print("; ".join(parts))
-    same = all(min(abs(v[1][2] - r[3]) for v in r[6].values()) < 1e-6 for r in (rows[0], rows[2]))
+    same = {r[0]: min(abs(v[1][2] - r[3]) for v in r[6].values()) < 1e-6 for r in (rows[0], rows[2])}
     targets = [("periodic stride < 20 ms (cold)", rows[0][1] < 0.020), ("periodic stride < 20 ms (warm)", rows[0][4] < 0.020),
                ("co-design < 200 ms", rows[2][1] < 0.200), ("continuation < 1 s", tcont < 1.0),
                ("periodic >= 3x faster than rockit", min(r[0] for r in rows[0][6].values()) / rows[0][1] >= 3),
                ("co-design >= 3x faster than rockit", min(r[0] for r in rows[2][6].values()) / rows[2][1] >= 3),
-               ("same optimum as rockit (either grid) to 1e-6 (unique problems)", same)]
+               ("same periodic-stride optimum as rockit to 1e-6", same["periodic stride"]),
+               ("same co-design optimum as rockit to 1e-6", same["co-design"])]
     print("targets: " + "; ".join(f"{n}: {'met' if ok else 'NOT met'}" for n, ok in targets))
 
 
