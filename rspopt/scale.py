@@ -53,6 +53,7 @@ import itertools
 import json
 import math
 import os
+import pickle
 import re
 import shutil
 import socket
@@ -763,6 +764,12 @@ class _ProcessPool:
         self._ex.shutdown(wait=False, cancel_futures=True)
 
 
+def _probe() -> str:
+    from . import problem, scale  # noqa: F401  (what a point needs on the worker)
+
+    return scale.__name__
+
+
 class _DaskPool:
     """A Dask distributed cluster reached through its scheduler (it reschedules lost tasks itself)."""
 
@@ -779,6 +786,13 @@ class _DaskPool:
         self.workers = max(1, sum(self.client.nthreads().values()))
         self.name = address
         self.generation = 0
+        # A cluster whose workers cannot import rspopt would fail every point, one by one.
+        try:
+            self.client.submit(_probe, pure=False).result(timeout=120)
+        except Exception as err:
+            self.client.close()
+            raise InputError(f"the Dask workers cannot run rspopt ({type(err).__name__}: {err})".splitlines()[0],
+                             field="scheduler", value=address) from None
 
     def submit(self, fn: Callable, *args: Any) -> Any:
         return self.client.submit(fn, *args, pure=False)
@@ -882,6 +896,11 @@ def run_points(
     evaluator = evaluators.get(problem.kind)
     if evaluator is None:
         raise InputError(f"no point evaluator for kind {problem.kind!r}", file=problem.file, field="kind")
+    if scheduler is None:
+        try:
+            pickle.dumps(evaluator)
+        except (pickle.PicklingError, AttributeError, TypeError) as err:
+            raise TypeError(f"a point evaluator must be a module-level function ({err})") from None
     points = expand_points(spec)
     done_before = catalogue.done_ids()
     todo = [p for p in points if p.id not in done_before]
