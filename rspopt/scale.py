@@ -105,7 +105,7 @@ METHODS = ("grid", "latin_hypercube", "monte_carlo")
 
 _SEGMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 _FORBIDDEN_ROOTS = ("study", "name", "kind")
-_MAX_POINTS = 10_000_000
+_MAX_POINTS = 1_000_000  # the expansion is held in memory (about 200 bytes a point)
 
 
 # --------------------------------------------------------------------------------------------
@@ -498,7 +498,10 @@ def _check_new_keys(spec: StudySpec, base_raw: Mapping[str, Any], file: str | Pa
     """
     from .problem import parse_problem
 
-    first = expand_points(spec)[0] if spec.n_points else None
+    if spec.method == "grid":
+        first = Point(0, tuple(p.values[0] for p in spec.parameters)) if spec.n_points else None
+    else:
+        first = expand_points(spec)[0]
     for j, p in enumerate(spec.parameters):
         node, last = _walk(base_raw, parse_path(p.path))
         if isinstance(last, int) or last in node or first is None:
@@ -765,9 +768,9 @@ class _ProcessPool:
 
 
 def _probe() -> str:
-    from . import problem, scale  # noqa: F401  (what a point needs on the worker)
+    from .problem import parse_problem  # what a point needs on the worker
 
-    return scale.__name__
+    return parse_problem.__module__
 
 
 class _DaskPool:
