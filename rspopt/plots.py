@@ -28,8 +28,13 @@ def sprint_time_map(
     *,
     marks: Mapping[str, tuple[float, float]] = {},
     title: str = "100 m sprint time over blade stiffness and damping",
+    infeasible: np.ndarray | None = None,
+    infeasible_label: str = "violates a limit",
 ):
-    """The paper's Fig. 8: sprint time over K x D with falls marked and named blades as points."""
+    """The paper's Fig. 8: sprint time over K x D with falls marked and named blades as points.
+
+    ``infeasible`` (same shape as ``times_s``) greys out designs that break a constraint.
+    """
     K = np.asarray(K)
     D = np.asarray(D)
     fig, ax = plt.subplots(figsize=(7, 5))
@@ -40,6 +45,11 @@ def sprint_time_map(
     if fell.any():
         kk, dd = np.meshgrid(K, D, indexing="ij")
         ax.scatter(dd[fell], kk[fell] / 1e3, marker="x", color="crimson", s=18, label="fell / did not finish")
+    if infeasible is not None and np.any(infeasible & np.isfinite(times_s)):
+        kk, dd = np.meshgrid(K, D, indexing="ij")
+        sel = infeasible & np.isfinite(times_s)
+        ax.scatter(dd[sel], kk[sel] / 1e3, marker=".", color="0.25", s=10, label=infeasible_label)
+        fell = fell | sel
     for name, (k, d) in marks.items():
         ax.plot(d, k / 1e3, "o", mfc="white", mec="black", ms=8)
         ax.annotate(name, (d, k / 1e3), textcoords="offset points", xytext=(6, 6), fontsize=9)

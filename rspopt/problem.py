@@ -44,6 +44,7 @@ __all__ = [
     "KDGrid",
     "ForwardStudy",
     "IdentifyStudy",
+    "SprintCodesignStudy",
     "Study",
     "KINDS",
     "load_problem",
@@ -134,7 +135,31 @@ class IdentifyStudy:
     kind: str = "identify"
 
 
-Study = Union[ForwardStudy, IdentifyStudy]
+@dataclass(frozen=True)
+class SprintCodesignStudy:
+    """The paper's own question as one NLP: the blade K, D that minimise the 100 m time.
+
+    Sections: ``[initial]`` and optional ``[simulation]`` as for ``forward``;
+    ``[design]`` with ``K_bounds_n_per_m``, ``D_bounds_ns_per_m`` (``[min, max]``);
+    optional ``[constraints]`` with ``max_blade_compression_m`` and/or ``max_blade_force_n``;
+    optional ``[solver]`` with ``intervals_per_stance``, ``rk4_steps_per_interval``, ``tol``,
+    ``max_iter``, ``max_schedule_hops``, ``grid = [n_K, n_D]``, ``n_starts``;
+    ``[[blades]]`` to compare with (name, K, D, label) on the same objective and constraints.
+    """
+
+    name: str
+    description: str
+    subject: Subject
+    biped: Biped
+    problem: Any
+    settings: Any
+    blades: tuple[Blade, ...]
+    source: str
+    resolved: dict = field(repr=False, compare=False)
+    kind: str = "sprint_codesign"
+
+
+Study = Union[ForwardStudy, IdentifyStudy, SprintCodesignStudy]
 
 
 # --------------------------------------------------------------------------------------------
@@ -247,17 +272,7 @@ def _parse_settings(t: Table | None) -> SimulationSettings:
 def _parse_forward(top: Table, name: str, description: str, subject: Subject, biped: Biped) -> ForwardStudy:
     initial = _parse_initial(top.table("initial"))
     settings = _parse_settings(top.table("simulation", None))
-    blades = []
-    for bt in top.tables("blades"):
-        bname = bt.str("name")
-        if not _NAME.match(bname):
-            raise bt.error("name", "use letters, digits, _ and - only", bname)
-        blades.append(Blade(bname, bt.float("K", gt=0), bt.float("D"), bt.str("label", bname)))
-        bt.done()
-    if not blades:
-        raise top.error("blades", "give at least one [[blades]] entry")
-    if len({b.name for b in blades}) != len(blades):
-        raise top.error("blades", "blade names must be unique", [b.name for b in blades])
+    blades = _parse_blades(top, required=True)
     grid = None
     gt = top.table("grid", None)
     if gt is not None:
@@ -336,9 +351,85 @@ def _parse_identify(top: Table, name: str, description: str, subject: Subject, b
                          resolved)
 
 
+def _parse_blades(top: Table, *, required: bool) -> tuple[Blade, ...]:
+    blades = []
+    for bt in top.tables("blades", None if not required else REQUIRED) or []:
+        bname = bt.str("name")
+        if not _NAME.match(bname):
+            raise bt.error("name", "use letters, digits, _ and - only", bname)
+        blades.append(Blade(bname, bt.float("K", gt=0), bt.float("D"), bt.str("label", bname)))
+        bt.done()
+    if required and not blades:
+        raise top.error("blades", "give at least one [[blades]] entry")
+    if len({b.name for b in blades}) != len(blades):
+        raise top.error("blades", "blade names must be unique", [b.name for b in blades])
+    return tuple(blades)
+
+
+def _pair(t: Table, key: str, default: Any = REQUIRED, *, gt: float | None = None) -> tuple[float, float]:
+    lohi = t.floats(key, default, min_len=2)
+    if len(lohi) != 2 or not lohi[0] < lohi[1]:
+        raise t.error(key, "must be [min, max] with min < max", list(lohi))
+    if gt is not None and lohi[0] <= gt:
+        raise t.error(key, f"min must be > {gt:g}", list(lohi))
+    return lohi
+
+
+def _parse_sprint_codesign(top: Table, name: str, description: str, subject: Subject, biped: Biped) -> SprintCodesignStudy:
+    from .gait.sprint import SprintCodesignProblem, SprintDiscretisation, SprintSolverSettings
+
+    initial = _parse_initial(top.table("initial"))
+    sim = _parse_settings(top.table("simulation", None))
+    dt = top.table("design")
+    k_bounds = _pair(dt, "K_bounds_n_per_m", gt=0)
+    d_bounds = _pair(dt, "D_bounds_ns_per_m")
+    dt.done()
+    ct = top.table("constraints", {})
+    max_comp = ct.float("max_blade_compression_m", None, gt=0)
+    max_force = ct.float("max_blade_force_n", None, gt=0)
+    ct.done()
+    st = top.table("solver", {})
+    d0, s0 = SprintDiscretisation(), SprintSolverSettings()
+    disc = SprintDiscretisation(
+        intervals_per_stance=st.int("intervals_per_stance", d0.intervals_per_stance, ge=1, le=100),
+        rk4_steps_per_interval=st.int("rk4_steps_per_interval", d0.rk4_steps_per_interval, ge=1, le=100))
+    grid = st.floats("grid", None, min_len=2) if st.has("grid") else None
+    if grid is not None and (len(grid) != 2 or any(g < 2 or g != int(g) for g in grid)):
+        raise st.error("grid", "must be [n_K, n_D], whole numbers >= 2", list(grid))
+    settings = SprintSolverSettings(
+        discretisation=disc,
+        tol=st.float("tol", s0.tol, gt=0, le=1e-3),
+        max_iter=st.int("max_iter", s0.max_iter, ge=1, le=100_000),
+        simulation=sim,
+        max_schedule_hops=st.int("max_schedule_hops", s0.max_schedule_hops, ge=0, le=100),
+        grid=None if grid is None else (int(grid[0]), int(grid[1])),
+        n_starts=st.int("n_starts", s0.n_starts, ge=1, le=100),
+    )
+    st.done()
+    blades = _parse_blades(top, required=False)
+    try:
+        problem = SprintCodesignProblem(biped, initial, sim.finish_distance_m, k_bounds, d_bounds, max_force, max_comp)
+    except InputError as err:
+        raise err.located(file=top.file) from None
+    resolved = _resolved_common(name, "sprint_codesign", description, subject, biped)
+    resolved["initial"] = {"x_m": initial.x_m, "y_m": initial.y_m, "vx_m_per_s": initial.vx_m_per_s,
+                           "vy_m_per_s": initial.vy_m_per_s, "first_leg": initial.first_leg}
+    resolved["simulation"] = {"finish_distance_m": sim.finish_distance_m, "dt_s": sim.dt_s}
+    resolved["design"] = {"K_bounds_n_per_m": list(k_bounds), "D_bounds_ns_per_m": list(d_bounds)}
+    resolved["constraints"] = {k: v for k, v in (("max_blade_compression_m", max_comp), ("max_blade_force_n", max_force))
+                               if v is not None}
+    resolved["solver"] = {"intervals_per_stance": disc.intervals_per_stance,
+                          "rk4_steps_per_interval": disc.rk4_steps_per_interval, "tol": settings.tol,
+                          "max_iter": settings.max_iter, "max_schedule_hops": settings.max_schedule_hops,
+                          "n_starts": settings.n_starts, **({"grid": list(settings.grid)} if settings.grid else {})}
+    resolved["blades"] = [{"name": b.name, "K": b.K, "D": b.D, "label": b.label} for b in blades]
+    return SprintCodesignStudy(name, description, subject, biped, problem, settings, blades, top.file, resolved)
+
+
 KINDS: dict[str, Callable[..., Any]] = {
     "forward": _parse_forward,
     "identify": _parse_identify,
+    "sprint_codesign": _parse_sprint_codesign,
 }
 """Parser of each problem kind: ``(top, name, description, subject, biped) -> Study``."""
 

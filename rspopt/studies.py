@@ -18,7 +18,7 @@ from . import plots
 from .identify import identify_legs
 from .params import table1
 from .progress import progress_bar
-from .problem import ForwardStudy, IdentifyStudy, Study
+from .problem import ForwardStudy, IdentifyStudy, SprintCodesignStudy, Study
 from .runfolder import RunFolder
 from .report import comparison_row_from_steps
 from .simulate import OUTCOMES, simulate_sprint, sprint_time_grid
@@ -209,7 +209,113 @@ def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = q
     return summary
 
 
-RUNNERS = {"forward": run_forward, "identify": run_identify}
+def _blade_figures(biped, initial, settings, K: float, D: float) -> dict:
+    """Sprint time and the prosthetic leg's peak force and compression for one blade (simulator)."""
+    res = simulate_sprint(biped.with_blade(K=K, D=D), initial, settings)
+    pros = [i for i, leg in enumerate(res.steps.leg) if leg == "prosthetic"]
+    return {
+        "K_n_per_m": K, "D_ns_per_m": D, "sprint_time_s": res.sprint_time_s, "outcome": res.outcome,
+        "peak_force_n": float(np.max(res.steps.peak_force_n[pros])) if pros else None,
+        "max_compression_m": float(np.max(res.steps.max_compression_m[pros])) if pros else None,
+        "result": res,
+    }
+
+
+def _violations(fig: dict, problem) -> list[str]:
+    out = []
+    if problem.max_blade_compression_m is not None and fig["max_compression_m"] is not None \
+            and fig["max_compression_m"] > problem.max_blade_compression_m * (1 + 1e-3):
+        out.append(f"blade compression {fig['max_compression_m']:.3f} m > {problem.max_blade_compression_m:g} m")
+    if problem.max_blade_force_n is not None and fig["peak_force_n"] is not None \
+            and fig["peak_force_n"] > problem.max_blade_force_n * (1 + 1e-3):
+        out.append(f"peak blade force {fig['peak_force_n']:.0f} N > {problem.max_blade_force_n:g} N")
+    if not np.isfinite(fig["sprint_time_s"]):
+        out.append(fig["outcome"])
+    return out
+
+
+def run_sprint_codesign(study: SprintCodesignStudy, out: RunFolder, *, progress: Progress = quiet) -> dict:
+    """Minimise the 100 m time over the blade's K and D (one multiple-shooting NLP), then compare.
+
+    Summary keys
+    ------------
+    solver : {status, success, iterations, constraint_violation, solve_time_s, build_time_s}
+        Ipopt's verdict on the final NLP.
+    optimum : {K_n_per_m, D_ns_per_m, sprint_time_s, simulated_sprint_time_s, schedule_matches,
+               on_schedule_boundary, active_design, peak_force_n, max_compression_m}
+        The optimal blade; ``simulated_sprint_time_s`` re-runs it in the forward simulator.
+    comparison : [{blade, K_n_per_m, D_ns_per_m, sprint_time_s, peak_force_n, max_compression_m,
+                   feasible, violations}]
+        The optimum and each ``[[blades]]`` entry on the same objective and limits (simulator).
+    optimum_beats_feasible_blades : bool
+        The optimum is at least as fast as every compared blade that meets the limits.
+    sensitivity : {parameter: {sprint_time, K, D}}
+        Derivatives of the optimum (s, N/m, N s/m per unit of the parameter) from the NLP's KKT
+        system; absent when the solve failed.
+    """
+    from .gait.sprint import solve_sprint_codesign, sprint_sensitivity
+
+    prob = study.problem
+    progress("solving the 100 m co-design NLP (Ipopt)")
+    sol = solve_sprint_codesign(prob, settings=study.settings)
+    summary: dict = {"messages": [], "comparison": []}
+    summary["solver"] = {"status": sol.status, "success": sol.success, "iterations": sol.iterations,
+                         "constraint_violation": sol.constraint_violation, "solve_time_s": sol.solve_time_s,
+                         "build_time_s": sol.build_time_s, "schedule_hops": sol.schedule_hops}
+    opt = _blade_figures(study.biped, prob.initial, study.settings.simulation, sol.K_n_per_m, sol.D_ns_per_m)
+    summary["optimum"] = {
+        "K_n_per_m": sol.K_n_per_m, "D_ns_per_m": sol.D_ns_per_m, "sprint_time_s": sol.sprint_time_s,
+        "simulated_sprint_time_s": sol.simulated_sprint_time_s, "schedule_matches": sol.simulated_schedule_matches,
+        "on_schedule_boundary": sol.on_schedule_boundary, "active_design": list(sol.active_design),
+        "peak_force_n": opt["peak_force_n"], "max_compression_m": opt["max_compression_m"],
+    }
+    if not sol.success:
+        summary["messages"].append(f"the co-design NLP did not converge ({sol.status}); no optimum is reported as such")
+    if sol.on_schedule_boundary:
+        summary["messages"].append("the optimum sits where the step sequence changes (the sprint time jumps there): "
+                                   "it is the best blade of this sequence, not necessarily overall")
+    trajs = {}
+    rows = [("optimum", "optimised blade", opt)]
+    for b in study.blades:
+        rows.append((b.name, b.label, _blade_figures(study.biped, prob.initial, study.settings.simulation, b.K, b.D)))
+    beats = True
+    for name, label, fig in rows:
+        viol = _violations(fig, prob)
+        summary["comparison"].append({"blade": label, "K_n_per_m": fig["K_n_per_m"], "D_ns_per_m": fig["D_ns_per_m"],
+                                      "sprint_time_s": fig["sprint_time_s"], "peak_force_n": fig["peak_force_n"],
+                                      "max_compression_m": fig["max_compression_m"], "feasible": not viol,
+                                      "violations": viol})
+        trajs[label] = fig["result"].trajectory()
+        if name != "optimum":
+            if viol:
+                summary["messages"].append(f"{label} does not meet the limits: {'; '.join(viol)}")
+            elif sol.success and fig["sprint_time_s"] < opt["sprint_time_s"] - 1e-6:
+                beats = False
+                summary["messages"].append(f"{label} ({fig['sprint_time_s']:.4f} s) beats the optimum of this step sequence")
+    summary["optimum_beats_feasible_blades"] = beats
+    if sol.success:
+        summary["sensitivity"] = sprint_sensitivity(sol).as_dict()
+    progress("mapping the design space with the simulator")
+    K = np.linspace(*prob.stiffness_bounds_n_per_m, 31)
+    D = np.linspace(*prob.damping_bounds_ns_per_m, 21)
+    times = np.empty((K.size, D.size))
+    bad = np.zeros((K.size, D.size), dtype=bool)
+    for i, k in enumerate(K):
+        for j, d in enumerate(D):
+            fig = _blade_figures(study.biped, prob.initial, study.settings.simulation, k, d)
+            times[i, j] = fig["sprint_time_s"]
+            bad[i, j] = bool(_violations(fig, prob))
+    out.write_npz("design_map.npz", K_n_per_m=K, D_ns_per_m=D, sprint_time_s=times, violates_limits=bad)
+    marks = {row["blade"]: (row["K_n_per_m"], row["D_ns_per_m"]) for row in summary["comparison"]}
+    out.save_figure(plots.sprint_time_map(K, D, times, marks=marks, infeasible=bad,
+                                          title="100 m time over the design bounds; the optimum and the blades"),
+                    "design_map.png")
+    out.save_figure(plots.com_paths(trajs, title="COM path: optimised blade vs measured blades"), "com_paths.png")
+    summary["success"] = bool(sol.success and beats)
+    return summary
+
+
+RUNNERS = {"forward": run_forward, "identify": run_identify, "sprint_codesign": run_sprint_codesign}
 
 
 def run_study(study: Study, out: RunFolder, *, progress: Progress = quiet) -> dict:

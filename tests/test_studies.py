@@ -43,3 +43,25 @@ def test_identify_problem_rejects_bad_sections(tmp_path, capsys):
         assert main(["check", str(p)]) == 2
         err = capsys.readouterr().err
         assert str(p) in err and where in err, err
+
+
+def test_sprint_codesign_beats_every_blade_that_meets_the_limit(tmp_path):
+    problem = REPO / "problems" / "codesign_sprint100.toml"
+    assert main(["solve", str(problem), "--results-dir", str(tmp_path), "--quiet", "--no-report"]) == 0
+    s = json.loads((tmp_path / "codesign_sprint100" / "summary.json").read_text())
+    assert s["solver"]["status"] == "Solve_Succeeded" and s["success"] is True
+    opt = s["optimum"]
+    # The NLP's own sprint time is what the forward simulator gives for the optimal blade.
+    assert abs(opt["sprint_time_s"] - opt["simulated_sprint_time_s"]) < 1e-5 and opt["schedule_matches"]
+    # Interior in K and D: the deflection limit is what binds.
+    assert opt["active_design"] == ["max_blade_compression"]
+    assert 8450.0 < opt["K_n_per_m"] < 33800.0 and 0.0 < opt["D_ns_per_m"] < 100.0
+    rows = {r["blade"]: r for r in s["comparison"]}
+    assert rows["Sprinter 1E90"]["feasible"] is False  # deflects 0.274 m
+    assert rows["Xtreme"]["feasible"] is True and rows["Xtreme"]["sprint_time_s"] > opt["sprint_time_s"]
+    # No design on the simulator's map that meets the limit is faster than the optimum.
+    import numpy as np
+
+    grid = np.load(tmp_path / "codesign_sprint100" / "design_map.npz")
+    feasible = np.where(grid["violates_limits"], np.nan, grid["sprint_time_s"])
+    assert np.nanmin(feasible) >= opt["simulated_sprint_time_s"] - 1e-6
