@@ -93,6 +93,7 @@ __all__ = [
     "load_scaled",
     "expand_points",
     "evaluate_forward",
+    "evaluate_sprint_codesign",
     "gait_outcome",
     "evaluate_points",
     "run_points",
@@ -613,7 +614,37 @@ def gait_outcome(solution: Any) -> PointOutcome:
     return PointOutcome("ok" if ok else "not_converged", objective, figures)
 
 
-EVALUATORS: Mapping[str, PointEvaluator] = MappingProxyType({"forward": evaluate_forward})
+def evaluate_sprint_codesign(study: Any, *, trajectories: bool = False) -> PointOutcome:
+    """Point evaluator of a ``sprint_codesign`` study: the blade (K, D) of least 100 m time.
+
+    Status ``"ok"`` when Ipopt converged with the constraints met, else ``"not_converged"`` (no
+    objective); the objective is the NLP's sprint time (s). Figures keep Ipopt's return status,
+    iterations, constraint violation and solve time beside the optimum and its re-simulation
+    in the forward simulator (``simulated_sprint_time_s``). The ``[[blades]]`` comparison of the
+    single-problem report is not run per point.
+    """
+    from .gait.sprint import solve_sprint_codesign
+
+    sol = solve_sprint_codesign(study.problem, settings=study.settings)
+    ok = bool(sol.success)
+    figures = {
+        "success": ok, "return_status": sol.status, "iterations": int(sol.iterations),
+        "constraint_violation": sol.constraint_violation, "solve_time_s": sol.solve_time_s,
+        "build_time_s": sol.build_time_s, "K_n_per_m": sol.K_n_per_m, "D_ns_per_m": sol.D_ns_per_m,
+        "sprint_time_s": sol.sprint_time_s, "simulated_sprint_time_s": sol.simulated_sprint_time_s,
+        "simulated_schedule_matches": bool(sol.simulated_schedule_matches),
+        "on_schedule_boundary": bool(sol.on_schedule_boundary), "active_design": ",".join(sol.active_design),
+        "blade_peak_force_n": sol.blade_peak_force_n, "blade_max_compression_m": sol.blade_max_compression_m,
+        "schedule_hops": int(sol.schedule_hops),
+    }
+    objective = float(sol.sprint_time_s) if ok and math.isfinite(sol.sprint_time_s) else None
+    return PointOutcome("ok" if ok else "not_converged", objective, figures)
+
+
+EVALUATORS: Mapping[str, PointEvaluator] = MappingProxyType({
+    "forward": evaluate_forward,
+    "sprint_codesign": evaluate_sprint_codesign,
+})
 """Point evaluator of each problem kind; a kind without one cannot carry a ``[study]``."""
 
 

@@ -226,6 +226,64 @@ def test_gait_solutions_map_to_points_honestly():
     assert failed.figures["iterations"] == sol.iterations
 
 
+CODESIGN = """
+name = "codesign_study"
+kind = "sprint_codesign"
+[subject]
+preset = "paper"
+[legs.prosthetic]
+preset = "table1.sprinter_1e90.prosthetic"
+[legs.intact]
+preset = "table1.sprinter_1e90.intact"
+[initial]
+x_m = 0.0
+y_m = 0.941
+vx_m_per_s = 7.11
+vy_m_per_s = 0.0
+first_leg = "prosthetic"
+[simulation]
+finish_distance_m = 20.0
+[design]
+K_bounds_n_per_m = [8450.0, 33800.0]
+D_bounds_ns_per_m = [0.0, 100.0]
+[constraints]
+max_blade_compression_m = 0.25
+[solver]
+intervals_per_stance = 2
+rk4_steps_per_interval = 2
+[[blades]]
+name = "sprinter_1e90"
+K = 1.69e4
+D = 8.77
+[study]
+method = "grid"
+[[study.parameters]]
+path = "constraints.max_blade_compression_m"
+values = [0.15, 0.25, -1.0]                    # 0.15 m is out of reach with D <= 100 N s/m
+"""
+
+
+def test_codesign_points_reproduce_in_the_simulator(tmp_path):
+    from rspopt.problem import KINDS
+
+    if "sprint_codesign" not in KINDS:
+        pytest.skip("no sprint_codesign kind in rspopt.problem")
+    problem = scale.parse_scaled(tomllib.loads(CODESIGN), file="codesign.toml")
+    summary, run = scale.solve_study(problem, results_dir=tmp_path, workers=2)
+    recs = read_points(run / "catalogue.sqlite")
+    assert [r.status for r in recs] == ["not_converged", "ok", "invalid"]
+    assert recs[0].objective is None and recs[0].figures["return_status"] == "Infeasible_Problem_Detected"
+    assert "constraints.max_blade_compression_m = -1.0" in recs[2].error
+    assert summary["best"]["id"] == 1 and summary["counts"] == {"not_converged": 1, "ok": 1, "invalid": 1}
+    f, base = recs[1].figures, problem.base
+    assert f["return_status"] == "Solve_Succeeded" and recs[1].objective == f["sprint_time_s"]
+    # Oracle: the optimal blade run through the forward simulator gives the NLP's time.
+    sim = simulate_sprint(base.biped.with_blade(K=f["K_n_per_m"], D=f["D_ns_per_m"]), base.problem.initial,
+                          base.settings.simulation)
+    assert sim.sprint_time_s == pytest.approx(recs[1].objective, abs=1e-4)
+    assert f["blade_max_compression_m"] <= 0.25 + 1e-6
+
+
 def _raising(study, *, trajectories=False):
     if study.blades[0].K > 2.0e4:
         raise RuntimeError("solver blew up\nsecond line")
