@@ -25,7 +25,7 @@ How the truth is made (one way, so that the centre of mass and the plates obey N
 3. **Contact.** In each stance the stance leg's contact point (the blade's lowest point
    ``r_blade_bottom``, the intact ball of the foot ``l_mtp_sole``) is put on the COP by damped
    least squares on that leg's joints (hip; knee and ankle flexion; the blade joints' flexion,
-   i.e. the blade bends, its knee stays locked), and the correction fades out over
+   i.e. the blade bends, and the prosthetic knee), and the correction fades out over
    ``blend_s`` before touchdown and after liftoff so that the motion stays smooth.
 4. **COM.** :func:`rspopt.kinematics.align_com` shifts the pelvis so that the model's COM is the
    SLIP COM exactly (position, velocity, acceleration); steps 3-4 are repeated ``iterations``
@@ -111,11 +111,19 @@ PATTERN_DEG: Mapping[str, tuple[tuple[float, float], ...]] = {
 _TRUNK_LEAN_DEG = 8.0  # forward lean at the lumbar joint
 _ARM_SWING = 0.8  # shoulder flexion = -ARM_SWING x (the same side hip's flexion - its mean)
 
-STEADY_TOUCHDOWN = {"sprinter_1e90": (1.26, 0.06), "xtreme": (1.26, 0.06)}
-"""Touchdown angle theta0 (rad) and pre-compression L0 - H0 / sin(theta0) (m) of both legs for
-``touchdown="steady"``: found by a grid search over the simulator so that a few steps from the
-measured speed keep the speed and alternate regular steps (Table 1's own H0, theta0 make the
-paper's model alternate 0.6 m and 3-4 m steps and speed up)."""
+STEADY_TOUCHDOWN = {
+    "xtreme": {"prosthetic": (1.26, 0.06), "intact": (1.26, 0.06)},
+    "sprinter_1e90": {"prosthetic": (1.208, 0.0646), "intact": (1.452, 0.1207)},
+}
+"""Touchdown angle theta0 (rad) and pre-compression L0 - H0 / sin(theta0) (m) per leg for
+``touchdown="steady"``. Table 1's own H0, theta0 make the paper's model alternate 0.6 m and
+3-4 m steps (the next leg lands at once when a liftoff ends below its H0), which no whole-body
+pattern can follow. Found with the simulator from the measured speed, touchdown vy -0.7 m/s:
+Xtreme by a grid (theta0 1.10-1.40 rad, pre-compression 0-0.06 m, shared by both legs): 9 steps
+of 2.2 / 2.6 m at 6.60 -> 6.60 m/s. Sprinter 1E90 by Nelder-Mead per leg (no shared rule gave
+regular steps with flight): steps of 2.0-2.2 m with 0.15-0.24 s flights, but the speed rises
+from 7.11 to 8.5 m/s over 10 steps (an accelerating sprint; the intact leg lands 12 cm
+pre-compressed)."""
 
 CONTACT_SITES = {"prosthetic": "r_blade_bottom", "intact": "l_mtp_sole"}
 """Model sites put on the COP in stance (right transfemoral model)."""
@@ -162,7 +170,8 @@ class TwinSettings:
         Stances recorded (one per plate; 7 plates in the study).
     touchdown:
         ``"steady"``: the legs' L0, K, D from Table 1 with the touchdown rule of
-        :data:`STEADY_TOUCHDOWN` (a steady sprint); ``"table1"``: Table 1's H0 and theta0 too.
+        :data:`STEADY_TOUCHDOWN` (a steady sprint); ``"table1"``: Table 1's H0 and theta0 too;
+        ``"auto"``: steady where :data:`STEADY_TOUCHDOWN` has a rule, else Table 1.
     touchdown_vy_m_per_s:
         Vertical COM velocity at the first touchdown, m/s (the simulation starts ``lead_in_s``
         earlier on the ballistic arc that arrives there).
@@ -186,7 +195,7 @@ class TwinSettings:
     recording: str = "sprinter_1e90"
     speed_m_per_s: float | None = None
     n_stances: int = 7
-    touchdown: str = "steady"
+    touchdown: str = "auto"
     touchdown_vy_m_per_s: float = -0.7
     lead_in_s: float = 0.05
     marker_rate_hz: float = 200.0
@@ -205,8 +214,11 @@ class TwinSettings:
             raise InputError("must be > 0 m/s", field="twin.speed_m_per_s", value=self.speed_m_per_s)
         if not (isinstance(self.n_stances, int) and 2 <= self.n_stances <= 20):
             raise InputError("must be an integer in [2, 20]", field="twin.n_stances", value=self.n_stances)
-        if self.touchdown not in ("steady", "table1"):
-            raise InputError('must be "steady" or "table1"', field="twin.touchdown", value=self.touchdown)
+        if self.touchdown not in ("auto", "steady", "table1"):
+            raise InputError('must be "auto", "steady" or "table1"', field="twin.touchdown", value=self.touchdown)
+        if self.touchdown == "steady" and self.recording not in STEADY_TOUCHDOWN:
+            raise InputError(f"no steady touchdown rule for {self.recording} (known: {', '.join(STEADY_TOUCHDOWN)})",
+                             field="twin.touchdown", value=self.touchdown)
         if not math.isfinite(self.touchdown_vy_m_per_s):
             raise InputError("must be finite", field="twin.touchdown_vy_m_per_s", value=self.touchdown_vy_m_per_s)
         for name in ("lead_in_s", "marker_rate_hz", "force_rate_hz", "plate_length_m", "plate_width_m", "blend_s"):
@@ -343,10 +355,13 @@ class TwinTrial:
 def twin_biped(settings: TwinSettings, mass_kg: float) -> Biped:
     """The SLIP truth of a twin: Table 1 legs of the recording, touchdown rule per ``settings.touchdown``."""
     rec = table1()[settings.recording]
-    if settings.touchdown == "table1":
+    if settings.touchdown == "table1" or (settings.touchdown == "auto" and settings.recording not in STEADY_TOUCHDOWN):
         return Biped(mass_kg, rec.prosthetic, rec.intact)
-    theta0, pre = STEADY_TOUCHDOWN[settings.recording]
-    legs = [replace(leg, H0=(leg.L0 - pre) * math.sin(theta0), theta0=theta0) for leg in (rec.prosthetic, rec.intact)]
+    rule = STEADY_TOUCHDOWN[settings.recording]
+    legs = []
+    for name, leg in (("prosthetic", rec.prosthetic), ("intact", rec.intact)):
+        theta0, pre = rule[name]
+        legs.append(replace(leg, H0=(leg.L0 - pre) * math.sin(theta0), theta0=theta0))
     return Biped(mass_kg, *legs)
 
 
@@ -482,14 +497,16 @@ def _pattern(human: HumanModel, phases: dict[str, np.ndarray]) -> np.ndarray:
 def _contact_dofs(human: HumanModel, leg: str) -> np.ndarray:
     """``(nv, r)`` map from the contact correction's r coordinates to the joint velocities.
 
-    Intact leg: hip (3), knee flexion, ankle flexion. Prosthetic leg: hip (3) and one uniform
+    Intact leg: hip (3), knee flexion, ankle flexion. Prosthetic leg: hip (3), one uniform
     bending of the blade (every blade joint flexes by the same angle, as a C-shaped blade bends
-    along its length); its knee stays locked in stance.
+    along its length) and the prosthetic knee (needed where the SLIP leg is shorter than the
+    blade's bending allows).
     """
     p = human.prosthetic_prefix
     nv = human.model.nv
     if leg == "prosthetic":
         cols = [[i] for i in human.v_index(f"{p}_hip")] + [[int(human.v_index(j)[0]) for j in human.blade_joints]]
+        cols.append([int(human.v_index(f"{p}_knee")[0])])
     else:
         s = "l" if p == "r" else "r"
         cols = [[i] for i in human.v_index(f"{s}_hip")] + [[int(human.v_index(f"{s}_knee")[0])], [int(human.v_index(f"{s}_ankle")[0])]]

@@ -1,0 +1,627 @@
+"""Layer C end to end: from a (twin) lab C3D to hip torques and blade bending for other blades.
+
+:func:`analyse_trial` reads a C3D (markers and plates), checks its labels against the model's
+marker set, runs inverse kinematics, identifies the SLIP legs (layer A: COM from the force by
+double integration, started from the IK model's COM at the first frame; legs from the foot
+markers nearest the COP), fits the reconstruction maps (Eq. 2-3, paper form and general
+quadratic) and runs inverse dynamics with the plates' forces. :func:`simulate_blade` applies a
+fitted map to a simulated SLIP motion of another blade with the COP kinematic constraint, runs
+IK and inverse dynamics with the SLIP's contact force, and returns the hip torque and blade
+bending over the prosthetic stances. The ``wholebody`` problem kind (:func:`parse_wholebody`,
+:func:`run_wholebody`) makes the twins, runs both and writes the paper's Fig. 5 and Fig. 7.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .errors import InputError
+from .human import HumanModel
+from .identify import identify_legs
+from .inverse_dynamics import ExternalWrench, contact_bodies, inverse_dynamics, slip_contact
+from .kinematics import IKSettings, align_com, body_trajectory, differentiate_motion, solve_ik
+from .measured import ComFromForce, read_c3d, stances_from_trial
+from .params import GRAVITY_M_PER_S2, Biped, Subject, table1
+from .reconstruct import ContactConstraint, SlipInputs, fit_marker_map, reconstruct
+from .simulate import InitialState, SimulationSettings, simulate_sprint
+from .tomlcheck import Table
+from .twin import TwinNoise, TwinSettings, make_twin, slip_samples, twin_biped, twin_human, write_twin_c3d
+
+__all__ = [
+    "FOOT_MARKERS",
+    "CONTACT_MARKERS",
+    "TrialAnalysis",
+    "BladeRun",
+    "SimBlade",
+    "WholeBodyStudy",
+    "analyse_trial",
+    "simulate_blade",
+    "stance_profile",
+    "away_from_touchdowns",
+    "parse_wholebody",
+    "run_wholebody",
+]
+
+FOOT_MARKERS = {"prosthetic": ("RBL10", "RBM10"), "intact": ("LMT1", "LMT5")}
+"""Markers whose nearness to the COP names the stance leg (right transfemoral model)."""
+
+CONTACT_MARKERS = {"stance:prosthetic": ("RBL10", "RBM10"), "stance:intact": ("LMT1", "LMT5")}
+"""Markers held at their mean offset from the COP in stance when reconstructing (COP constraint)."""
+
+_G = np.array([0.0, GRAVITY_M_PER_S2, 0.0])
+
+
+@dataclass(frozen=True)
+class TrialAnalysis:
+    """A lab trial through layers A and C.
+
+    Attributes
+    ----------
+    source:
+        The C3D file.
+    t_s:
+        Marker frame times, s.
+    ik_rms_mm:
+        IK marker residual per frame, mm.
+    ik_success:
+        Whether every IK frame converged.
+    legs:
+        Identified legs (:class:`rspopt.identify.LegFit`) by name.
+    fits:
+        Reconstruction fits by form (``"paper"``, ``"quadratic"``).
+    inputs:
+        The SLIP state per frame the maps were fitted on.
+    markers_m:
+        Measured markers on those frames (model order).
+    residual_pct_bw:
+        Floating-base residual force per frame with the plates' forces, % body weight.
+    hip_torque_n_m:
+        Prosthetic-side hip flexion-extension torque per frame (extensor +), N m.
+    bending_n_m:
+        Blade bending moment per frame and blade joint, N m.
+    stance_leg:
+        Stance leg per frame (``""`` in flight).
+    """
+
+    source: Path
+    t_s: np.ndarray
+    ik_rms_mm: np.ndarray
+    ik_success: bool
+    legs: dict
+    fits: dict
+    inputs: SlipInputs
+    markers_m: np.ndarray
+    residual_pct_bw: np.ndarray
+    hip_torque_n_m: np.ndarray
+    bending_n_m: np.ndarray
+    stance_leg: np.ndarray
+
+
+def away_from_touchdowns(stance_leg: np.ndarray, frames: int = 1) -> np.ndarray:
+    """``(n,)`` True on stance frames more than ``frames`` frames from a touchdown.
+
+    The SLIP's force steps at touchdown (a pre-compressed spring, K (L0 - H0 / sin(theta0))),
+    which finite differences of 200 Hz markers cannot follow: the frame at a step carries half
+    of it as a residual. Residuals are also reported away from those frames.
+    """
+    leg = np.asarray(stance_leg).astype(str)
+    on = leg != ""
+    td = np.flatnonzero(on & np.concatenate([[True], leg[1:] != leg[:-1]]))
+    keep = on.copy()
+    for k in td:
+        keep[max(0, k - frames): k + frames + 1] = False
+    return keep
+
+
+def _frame_stance(t: np.ndarray, stances) -> np.ndarray:
+    legs = np.full(len(t), "", dtype=object)
+    for s in stances:
+        legs[(t >= s.t_s[0] - 1e-9) & (t <= s.t_s[-1] + 1e-9)] = s.leg
+    return legs
+
+
+def analyse_trial(
+    path: str | Path,
+    human: HumanModel,
+    *,
+    cutoff_hz: float | None = 20.0,
+    forms: tuple[str, ...] = ("paper", "quadratic"),
+    features: tuple[str, ...] = ("position", "velocity"),
+    bootstrap: int = 0,
+) -> TrialAnalysis:
+    """Layers A and C on one C3D trial (see the module docstring).
+
+    Parameters
+    ----------
+    path:
+        C3D with the model's 77 markers and force plates.
+    human:
+        The model the markers belong to.
+    cutoff_hz:
+        Low-pass cut-off of the IK joint angles before differentiation, Hz (``None``: no filter,
+        for noise-free data).
+    forms:
+        Reconstruction forms to fit.
+    features:
+        Feature blocks of the general quadratic form (COM - COP and COM velocity by default:
+        on the twin, 1.4 mm in stance against 7.6 mm with COM - COP alone).
+    bootstrap:
+        Bootstrap replicates of the identification.
+
+    Raises
+    ------
+    InputError
+        Unreadable file, or marker labels missing from the file (all of them named).
+    """
+    trial = read_c3d(path)
+    markers = trial.require_markers()
+    forces = trial.require_forces()
+    idx = human.markers.order_of(markers.labels, source=str(path))  # names every missing marker
+    pos = markers.positions_m[:, idx, :]
+    ik = solve_ik(human, pos, settings=IKSettings())
+    dt = 1.0 / markers.rate_hz
+    motion = differentiate_motion(human, ik.q, dt, cutoff_hz=cutoff_hz, t0_s=markers.start_s)
+    bt = body_trajectory(human, motion.q, motion.v, motion.a)
+    # Layer A: COM from the force; its initial position and velocity are the least-squares fit of
+    # the integrated COM to the IK model's COM over all frames (one frame's filtered velocity
+    # biased K by -30 % through the drift it starts).
+    com = ComFromForce(human.total_mass_kg, *_initial_com_state(forces, markers.time_s, bt.com_m, human.total_mass_kg))
+    stances = stances_from_trial(trial, com=com, foot_markers=FOOT_MARKERS)
+    legs = identify_legs(stances, bootstrap=bootstrap)
+    # Plates at the marker frames (the analog sample at each frame's time).
+    ratio = forces.rate_hz / markers.rate_hz
+    at = np.clip(np.round((markers.time_s - forces.start_s) * forces.rate_hz).astype(int), 0, forces.n_samples - 1)
+    if abs(ratio - round(ratio)) > 1e-9:
+        raise InputError("analog rate must be an integer multiple of the marker rate", file=path, field="ANALOG:RATE", value=forces.rate_hz)
+    t = markers.time_s
+    stance_leg = _frame_stance(t, stances)
+    total, cop = forces.total(cop_threshold_n=50.0)
+    cop_f = cop[at]
+    inputs = SlipInputs.from_contacts(t, bt.com_m, np.where(np.isfinite(cop_f), cop_f, np.nan), list(stance_leg),
+                                      com_velocity_m_per_s=bt.com_velocity_m_per_s, source=str(path))
+    fits = {f: fit_marker_map(pos[inputs.frame], inputs, marker_names=human.markers.names, form=f, features=features)
+            for f in forms}
+    bodies = contact_bodies(human, "prosthetic") + contact_bodies(human, "intact")
+    wrenches = [ExternalWrench(forces.force_n[at, k], np.nan_to_num(forces.cop_m[at, k]), bodies,
+                               np.nan_to_num(forces.free_moment_nm[at, k]) * 0.0, label=f"plate {lab}", threshold_n=50.0)
+                for k, lab in enumerate(forces.labels)]
+    res = inverse_dynamics(human, motion, wrenches)
+    return TrialAnalysis(Path(path), t, ik.rms_mm, ik.success, legs, fits, inputs, pos[inputs.frame],
+                         res.residual_force_pct_bw, res.hip_torque("prosthetic")[:, 0], res.blade_bending_moment_n_m,
+                         stance_leg)
+
+
+def _initial_com_state(forces, t_frames: np.ndarray, com_m: np.ndarray, mass_kg: float) -> tuple[tuple, tuple]:
+    """COM position and velocity at the first force sample that best match ``com_m`` at the frames."""
+    from scipy.integrate import cumulative_trapezoid
+
+    t = forces.time_s
+    acc = forces.force_n.sum(axis=1) / mass_kg - _G
+    vel = cumulative_trapezoid(acc, t, axis=0, initial=0.0)
+    pos = cumulative_trapezoid(vel, t, axis=0, initial=0.0)
+    inside = (t_frames >= t[0]) & (t_frames <= t[-1])
+    tf = t_frames[inside]
+    integ = np.column_stack([np.interp(tf, t, pos[:, j]) for j in range(3)])
+    A = np.column_stack([np.ones_like(tf), tf - t[0]])
+    coef = np.linalg.lstsq(A, com_m[inside] - integ, rcond=None)[0]
+    return tuple(float(c) for c in coef[0]), tuple(float(c) for c in coef[1])
+
+
+@dataclass(frozen=True)
+class SimBlade:
+    """A blade to simulate: prosthetic leg stiffness (N/m) and damping (N s/m)."""
+
+    name: str
+    K: float
+    D: float
+    label: str
+
+
+@dataclass(frozen=True)
+class BladeRun:
+    """One simulated blade through reconstruction, IK and ID.
+
+    Attributes
+    ----------
+    blade:
+        The blade.
+    t_s:
+        Frame times, s.
+    stance_leg:
+        Per frame.
+    ik_rms_mm:
+        IK marker residual per frame, mm.
+    ik_success:
+        Every IK frame converged.
+    residual_pct_bw:
+        Floating-base residual force per frame with the SLIP contact force, after the pelvis
+        shift that puts the model's COM on the SLIP's, % body weight.
+    residual_before_alignment_pct_bw:
+        The same for the IK motion as it is (the reconstruction's own dynamic consistency).
+    com_error_mm:
+        Distance of the reconstructed (IK) model's COM from the SLIP COM per frame, mm.
+    hip_torque_n_m:
+        Prosthetic hip flexion-extension torque per frame (extensor +), N m.
+    bending_n_m:
+        ``(n, n_blade_joints)`` blade bending moment, N m.
+    outside_training_fraction:
+        Frames whose SLIP state lies outside the map's training range.
+    n_prosthetic_stances:
+        Prosthetic stances in the run.
+    """
+
+    blade: SimBlade
+    t_s: np.ndarray
+    stance_leg: np.ndarray
+    ik_rms_mm: np.ndarray
+    ik_success: bool
+    residual_pct_bw: np.ndarray
+    residual_before_alignment_pct_bw: np.ndarray
+    com_error_mm: np.ndarray
+    hip_torque_n_m: np.ndarray
+    bending_n_m: np.ndarray
+    outside_training_fraction: float
+    n_prosthetic_stances: int
+
+
+def simulate_blade(
+    blade: SimBlade,
+    base: Biped,
+    human: HumanModel,
+    fit,
+    twin_inputs: SlipInputs,
+    twin_markers_m: np.ndarray,
+    *,
+    speed_m_per_s: float,
+    n_stances: int = 4,
+    rate_hz: float = 200.0,
+    cutoff_hz: float | None = 20.0,
+) -> BladeRun:
+    """Simulate the SLIP with ``blade`` on ``base``'s legs, reconstruct, run IK and ID.
+
+    The run starts 0.05 s before a prosthetic touchdown at ``speed_m_per_s`` (vertical velocity
+    -0.7 m/s at touchdown, as the twin) and lasts ``n_stances`` stances; the lateral COM is 0,
+    the lateral COP of each leg its mean in the twin; the COP constraint holds
+    :data:`CONTACT_MARKERS` at their mean twin offsets within 1 mm.
+    """
+    biped = base.with_blade(K=blade.K, D=blade.D)
+    g = GRAVITY_M_PER_S2
+    T, vy_td = 0.05, -0.7
+    vy0 = vy_td + g * T
+    start = np.array([0.0, biped.prosthetic.H0 - vy0 * T + 0.5 * g * T * T, speed_m_per_s, vy0])
+    res = simulate_sprint(biped, InitialState(*start, "prosthetic"),
+                          SimulationSettings(finish_distance_m=4.0 * n_stances + 10.0, max_steps=n_stances + 1))
+    steps = res.steps
+    if len(steps.leg) < n_stances:
+        raise InputError(f"the SLIP made only {len(steps.leg)} stances ({res.outcome})", field=f"blades.{blade.name}")
+    t_end = float(steps.t_liftoff_s[n_stances - 1]) + 0.02
+    t = np.arange(int(t_end * rate_hz) + 1) / rate_hz
+    s = slip_samples(biped, steps, t, start, g)
+    names = np.array(["", "prosthetic", "intact"], dtype=object)
+    legs = names[s["leg"] + 1]
+    lat = {leg: float(np.mean(twin_inputs.cop_m[[p == f"stance:{leg}" for p in twin_inputs.phase], 2])) for leg in ("prosthetic", "intact")}
+    com = np.column_stack([s["state"][:, :2], np.zeros(len(t))])
+    vel = np.column_stack([s["state"][:, 2:], np.zeros(len(t))])
+    cop = np.column_stack([s["cop_x"], np.zeros(len(t)), [lat.get(l, 0.0) for l in legs]])
+    inputs = SlipInputs.from_contacts(t, com, cop, list(legs), com_velocity_m_per_s=vel, source=f"SLIP {blade.name}")
+    contact = ContactConstraint.from_data(twin_markers_m, twin_inputs, marker_names=fit.map.marker_names,
+                                          contact_markers=CONTACT_MARKERS)
+    rec = reconstruct(fit.map, inputs, contact=contact)
+    ik = solve_ik(human, np.asarray(rec.markers_m), settings=IKSettings())
+    motion = differentiate_motion(human, ik.q, 1.0 / rate_hz, cutoff_hz=cutoff_hz, t0_s=float(inputs.t_s[0]))
+    k = inputs.frame
+    acc = np.column_stack([s["acc"], np.zeros(len(t))])
+    # The reconstructed body's COM is not the SLIP's; shifting the pelvis so that it is (the
+    # kinodynamic step) makes the SLIP's contact force consistent with the motion.
+    bt = body_trajectory(human, motion.q, motion.v, motion.a)
+    com_error_mm = 1e3 * np.linalg.norm(bt.com_m - com[k], axis=1)
+    aligned = align_com(human, motion, com[k], vel[k], acc[k])
+    wrenches = []
+    for leg, code in (("prosthetic", 0), ("intact", 1)):
+        f = np.where(s["leg"][k] == code, s["force"][k], np.nan)
+        wrenches.append(slip_contact(human, leg, com[k, :2], np.nan_to_num(cop[k, :2]), f, lateral_m=lat[leg]))
+    raw = inverse_dynamics(human, motion, wrenches)
+    idr = inverse_dynamics(human, aligned, wrenches)
+    return BladeRun(blade, inputs.t_s, legs[k], ik.rms_mm, ik.success, idr.residual_force_pct_bw, raw.residual_force_pct_bw,
+                    com_error_mm,
+                    idr.hip_torque("prosthetic")[:, 0], idr.blade_bending_moment_n_m, rec.outside_training_fraction,
+                    int(sum(1 for l in steps.leg[:n_stances] if l == "prosthetic")))
+
+
+def stance_profile(values: np.ndarray, stance_leg: np.ndarray, leg: str = "prosthetic", n: int = 51) -> np.ndarray:
+    """Mean of ``values`` (n_frames, ...) over the complete stances of ``leg``, on 0-100 % of stance.
+
+    Returns ``(n, ...)``; NaN rows when the leg has no stance of at least 3 frames.
+    """
+    on = np.asarray(stance_leg) == leg
+    runs, k = [], 0
+    while k < len(on):
+        if on[k]:
+            j = k
+            while j < len(on) and on[j]:
+                j += 1
+            if j - k >= 3:
+                runs.append((k, j))
+            k = j
+        else:
+            k += 1
+    values = np.asarray(values, dtype=float)
+    if not runs:
+        return np.full((n,) + values.shape[1:], np.nan)
+    u = np.linspace(0, 1, n)
+    out = []
+    for a, b in runs:
+        x = np.linspace(0, 1, b - a)
+        out.append(np.stack([np.interp(u, x, c) for c in values[a:b].reshape(b - a, -1).T], axis=1).reshape((n,) + values.shape[1:]))
+    return np.mean(out, axis=0)
+
+
+# --------------------------------------------------------------------------------------------
+# Problem kind "wholebody"
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class WholeBodyStudy:
+    """Layer C of the paper on digital-twin data.
+
+    Sections: ``[twin]`` (``seed``, ``n_stances``, ``marker_rate_hz``, ``force_rate_hz``,
+    ``plate_length_m``, ``plate_width_m``, ``[twin.noise]`` with ``marker_mm``, ``force_n``,
+    ``moment_n_m``, and ``[[twin.trials]]`` each with ``recording`` and optional
+    ``speed_m_per_s``, ``touchdown``); ``[reconstruction]`` (``forms``, ``quadratic_features``, ``map_recording``: the
+    twin the maps are fitted on, ``cutoff_hz``); ``[simulation]`` (``n_stances``, the legs and
+    touchdown rule come from the map twin) and ``[[blades]]`` (``name``, ``K`` N/m, ``D`` N s/m,
+    optional ``label``) or ``stiffness_scales`` applied to a Table 1 blade.
+    """
+
+    name: str
+    description: str
+    subject: Subject
+    twins: tuple[TwinSettings, ...]
+    forms: tuple[str, ...]
+    features: tuple[str, ...]
+    map_recording: str
+    cutoff_hz: float | None
+    sim_stances: int
+    blades: tuple[SimBlade, ...]
+    source: str
+    resolved: dict = field(repr=False, compare=False)
+    kind: str = "wholebody"
+
+
+_RECORDINGS = ("sprinter_1e90", "xtreme")
+
+
+def parse_wholebody(top: Table, name: str, description: str, subject: Subject, biped: Biped | None) -> WholeBodyStudy:
+    """Parse a ``kind = "wholebody"`` problem (signature of :data:`rspopt.problem.KINDS`)."""
+    tw = top.table("twin")
+    seed = tw.int("seed", 0, ge=0)
+    n_st = tw.int("n_stances", 7, ge=2, le=20)
+    mrate = tw.float("marker_rate_hz", 200.0, gt=0)
+    frate = tw.float("force_rate_hz", 2000.0, gt=0)
+    plen = tw.float("plate_length_m", 0.9, gt=0)
+    pwid = tw.float("plate_width_m", 0.6, gt=0)
+    nt = tw.table("noise", {})
+    noise = dict(marker_mm=nt.float("marker_mm", 1.0, ge=0), force_n=nt.float("force_n", 5.0, ge=0),
+                 moment_n_m=nt.float("moment_n_m", 1.0, ge=0))
+    nt.done()
+    twins = []
+    for tt in tw.tables("trials"):
+        rec = tt.str("recording", choices=_RECORDINGS)
+        speed = tt.float("speed_m_per_s", table1()[rec].measured_speed_m_per_s, gt=0)
+        td = tt.str("touchdown", "auto", choices=("auto", "steady", "table1"))
+        tt.done()
+        try:
+            twins.append(TwinSettings(recording=rec, speed_m_per_s=speed, n_stances=n_st, marker_rate_hz=mrate,
+                                      force_rate_hz=frate, noise=TwinNoise(**noise), seed=seed + len(twins),
+                                      plate_length_m=plen, plate_width_m=pwid, touchdown=td))
+        except InputError as err:
+            raise InputError(err.reason, file=top.file, field=tt.prefix,
+                             **({"value": err.value} if err.has_value else {})) from None
+    tw.done()
+    if not twins:
+        raise top.error("twin.trials", "give at least one [[twin.trials]] entry")
+    rt = top.table("reconstruction", {})
+    forms = rt.strs("forms", ("paper", "quadratic"))
+    bad = [f for f in forms if f not in ("paper", "quadratic")]
+    if bad or not forms:
+        raise rt.error("forms", 'must be a non-empty array of "paper" and/or "quadratic"', list(forms))
+    feats = rt.strs("quadratic_features", ("position", "velocity"))
+    if not feats or any(f not in ("position", "velocity") for f in feats) or len(set(feats)) != len(feats):
+        raise rt.error("quadratic_features", 'must be distinct entries of "position", "velocity"', list(feats))
+    map_rec = rt.str("map_recording", twins[-1].recording, choices=[t.recording for t in twins])
+    cutoff = rt.float("cutoff_hz", 20.0, gt=0)
+    rt.done()
+    st = top.table("simulation", {})
+    sim_n = st.int("n_stances", 4, ge=2, le=20)
+    st.done()
+    blades = []
+    for bt in top.tables("blades"):
+        bname = bt.str("name")
+        blades.append(SimBlade(bname, bt.float("K", gt=0), bt.float("D"), bt.str("label", bname)))
+        bt.done()
+    if not blades:
+        raise top.error("blades", "give at least one [[blades]] entry")
+    if len({b.name for b in blades}) != len(blades):
+        raise top.error("blades", "blade names must be unique", [b.name for b in blades])
+    resolved = {
+        "name": name, "kind": "wholebody", "description": description,
+        "subject": {"mass_kg": subject.mass_kg, "height_m": subject.height_m,
+                    "prosthetic_side": subject.prosthetic_side or "none", "name": subject.name},
+        "twin": {"seed": seed, "n_stances": n_st, "marker_rate_hz": mrate, "force_rate_hz": frate,
+                 "plate_length_m": plen, "plate_width_m": pwid, "noise": noise,
+                 "trials": [{"recording": t.recording, "speed_m_per_s": t.speed, "touchdown": t.touchdown} for t in twins]},
+        "reconstruction": {"forms": list(forms), "quadratic_features": list(feats), "map_recording": map_rec, "cutoff_hz": cutoff},
+        "simulation": {"n_stances": sim_n},
+        "blades": [{"name": b.name, "K": b.K, "D": b.D, "label": b.label} for b in blades],
+    }
+    if biped is not None:
+        resolved["legs"] = {"prosthetic": biped.prosthetic.as_dict(), "intact": biped.intact.as_dict()}
+    if subject.prosthetic_side is None:
+        raise top.error("subject.prosthetic_side", "the whole-body study needs an amputee subject", "none")
+    return WholeBodyStudy(name, description, subject, tuple(twins), tuple(forms), tuple(feats), map_rec, cutoff, sim_n,
+                          tuple(blades), top.file, resolved)
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None] = lambda _: None) -> dict:
+    """Make the twins, run layers A and C, simulate the blades; write C3D files and figures.
+
+    Summary keys
+    ------------
+    twins : {recording: {...}}
+        ``c3d`` file name, ``mean_speed_m_per_s``, ``newton_residual_n`` (max |sum of plates -
+        m (a_COM + g)| over frames, noise-free, N), ``newton_residual_noisy_sd_n`` (per axis, N),
+        ``contact_slip_mm``, ``identified`` {leg: {L0, K, D, status}}, ``K_relative_error``
+        {leg}, ``ik_rms_mm`` [mean, max], ``residual_pct_bw`` [mean over stance, max over stance
+        frames away from touchdowns] (plates, IK of the noisy markers; see
+        :func:`away_from_touchdowns`).
+    reconstruction : {form: {...}}
+        On the map twin: ``stance_error_mm`` [mean, SD], ``per_marker_max_mm`` {min: [name, mm],
+        max: [name, mm]}, ``statuses`` (Ipopt per phase), ``success``.
+    paper_reconstruction_mm : {"mean": 4.32, "sd": 1.76, "max_min": 2.20, "max_max": 30.2}
+    quadratic_no_worse : bool
+    blades : {name: {...}}
+        ``K``, ``D``, ``peak_hip_extensor_n_m``, ``peak_hip_flexor_n_m`` (stance mean profile),
+        ``bending_range_n_m`` [min, max] over stance and blade points, ``residual_pct_bw``
+        [mean over stance, max away from touchdowns] after the COM alignment,
+        ``residual_before_alignment_pct_bw`` [mean, max over stance], ``com_error_mm`` [mean,
+        max] of the IK model's COM from the SLIP's, ``ik_rms_mm`` [mean, max],
+        ``outside_training_fraction``, ``ik_success``.
+    success : bool
+        False if any Ipopt solve (identification, reconstruction) or IK failed.
+    messages : [str]
+    """
+    t0 = time.perf_counter()
+    summary: dict = {"twins": {}, "reconstruction": {}, "blades": {}, "messages": [],
+                     "paper_reconstruction_mm": {"mean": 4.32, "sd": 1.76, "max_min": 2.20, "max_max": 30.2}}
+    ok = True
+    analyses = {}
+    twins = {}
+    for cfg in study.twins:
+        progress(f"twin {cfg.recording}: generating and writing C3D")
+        trial = make_twin(cfg, subject=study.subject)
+        twins[cfg.recording] = trial
+        c3d = write_twin_c3d(trial, out.path(f"twin_{cfg.recording}.c3d"))
+        progress(f"twin {cfg.recording}: IK, identification, reconstruction fits, ID")
+        an = analyse_trial(c3d, trial.human, cutoff_hz=study.cutoff_hz, features=study.features,
+                           forms=study.forms if cfg.recording == study.map_recording else ())
+        analyses[cfg.recording] = an
+        truth = {"prosthetic": trial.biped.prosthetic, "intact": trial.biped.intact}
+        ident = {leg: {"L0": f.L0, "K": f.K, "D": f.D, "status": f.status} for leg, f in an.legs.items()}
+        ok &= all(f.success for f in an.legs.values()) and an.ik_success
+        stance = an.stance_leg != ""
+        summary["twins"][cfg.recording] = {
+            "c3d": c3d.name, "mean_speed_m_per_s": trial.mean_speed_m_per_s,
+            "touchdown": "steady" if trial.biped.prosthetic.theta0 != table1()[cfg.recording].prosthetic.theta0 else "table1",
+            "newton_residual_n": float(np.abs(trial.newton_residual_n(noisy=False)).max()),
+            "newton_residual_noisy_sd_n": trial.newton_residual_n().std(axis=0).tolist(),
+            "contact_slip_mm": trial.contact_slip_mm,
+            "identified": ident,
+            "K_relative_error": {leg: (an.legs[leg].K - truth[leg].K) / truth[leg].K for leg in an.legs},
+            "ik_rms_mm": [float(np.mean(an.ik_rms_mm)), float(np.max(an.ik_rms_mm))],
+            "residual_pct_bw": [float(np.mean(an.residual_pct_bw[stance])),
+                                float(np.max(an.residual_pct_bw[away_from_touchdowns(an.stance_leg)]))],
+        }
+        if trial.contact_slip_mm > 10:
+            summary["messages"].append(f"twin {cfg.recording}: the contact site misses the COP by up to "
+                                       f"{trial.contact_slip_mm:.0f} mm (the SLIP's steps are out of the pattern's reach)")
+    an = analyses[study.map_recording]
+    map_twin = twins[study.map_recording]
+    for form, fit in an.fits.items():
+        e = fit.stance_errors
+        (lo_n, lo_v), (hi_n, hi_v) = e.extreme_markers()
+        summary["reconstruction"][form] = {
+            "stance_error_mm": [e.mean_mm, e.sd_mm], "per_marker_max_mm": {"min": [lo_n, lo_v], "max": [hi_n, hi_v]},
+            "statuses": [s.status for s in fit.solves], "success": fit.success}
+        ok &= fit.success
+    if {"paper", "quadratic"} <= set(an.fits):
+        summary["quadratic_no_worse"] = bool(an.fits["quadratic"].stance_errors.mean_mm <= an.fits["paper"].stance_errors.mean_mm + 1e-9)
+    form = "quadratic" if "quadratic" in an.fits else study.forms[0]
+    runs = []
+    for blade in study.blades:
+        progress(f"blade {blade.name}: SLIP, reconstruction ({form}), IK, ID")
+        run = simulate_blade(blade, map_twin.biped, map_twin.human, an.fits[form], an.inputs, an.markers_m,
+                             speed_m_per_s=map_twin.settings.speed, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz)
+        runs.append(run)
+        hip = stance_profile(run.hip_torque_n_m, run.stance_leg)
+        bend = run.bending_n_m[run.stance_leg == "prosthetic"]
+        st = run.stance_leg != ""
+        away = away_from_touchdowns(run.stance_leg)
+        summary["blades"][blade.name] = {
+            "K": blade.K, "D": blade.D, "label": blade.label,
+            "peak_hip_extensor_n_m": _num(np.nanmax(hip)), "peak_hip_flexor_n_m": _num(-np.nanmin(hip)),
+            "bending_range_n_m": [_num(bend.min()), _num(bend.max())] if bend.size else [None, None],
+            "residual_pct_bw": [_num(np.mean(run.residual_pct_bw[st])), _num(np.max(run.residual_pct_bw[away]))],
+            "residual_before_alignment_pct_bw": [_num(np.mean(run.residual_before_alignment_pct_bw[st])),
+                                                 _num(np.max(run.residual_before_alignment_pct_bw[st]))],
+            "com_error_mm": [_num(np.mean(run.com_error_mm)), _num(np.max(run.com_error_mm))],
+            "ik_rms_mm": [_num(np.mean(run.ik_rms_mm)), _num(np.max(run.ik_rms_mm))],
+            "outside_training_fraction": run.outside_training_fraction, "ik_success": run.ik_success}
+        ok &= run.ik_success
+        out.write_npz(f"blades/{blade.name}.npz", t_s=run.t_s, hip_torque_n_m=run.hip_torque_n_m,
+                      bending_n_m=run.bending_n_m, residual_pct_bw=run.residual_pct_bw, ik_rms_mm=run.ik_rms_mm,
+                      stance_leg=run.stance_leg.astype(str))
+    _figures(out, an, runs, map_twin.human)
+    summary["success"] = bool(ok)
+    summary["elapsed_s"] = time.perf_counter() - t0
+    return summary
+
+
+def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    u = np.linspace(0, 100, 51)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for run in runs:
+        ax.plot(u, stance_profile(run.hip_torque_n_m, run.stance_leg), label=f"{run.blade.label} (K {run.blade.K / 1e3:.1f} kN/m)")
+    ax.set(xlabel="prosthetic stance (%)", ylabel="hip torque, blade side (N m, extensor +)", title="Hip torque over stance (Fig. 7)")
+    ax.legend(fontsize=8)
+    out.save_figure(fig, "fig7_hip_torque.png")
+
+    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
+    prof = stance_profile(an.bending_n_m, an.stance_leg)
+    for j, s in enumerate(human.blade_joint_arc_m):
+        axs[0].plot(u, prof[:, j], label=f"{100 * s:.0f} cm from the top")
+    axs[0].set(xlabel="prosthetic stance (%)", ylabel="bending moment (N m)", title="Twin trial, plate forces")
+    axs[0].legend(fontsize=7)
+    for run in runs:
+        b = run.bending_n_m[run.stance_leg == "prosthetic"]
+        if b.size:
+            axs[1].plot(np.array(human.blade_joint_arc_m) * 100, np.abs(b).max(axis=0), "o-", label=run.blade.label)
+    axs[1].set(xlabel="arc length from the blade's top (cm)", ylabel="peak |bending moment| (N m)", title="Simulated blades (Fig. 5)")
+    axs[1].legend(fontsize=8)
+    out.save_figure(fig, "fig5_blade_bending.png")
+
+    fig, ax = plt.subplots(figsize=(14, 4))
+    names = None
+    for i, (form, fit) in enumerate(an.fits.items()):
+        e = fit.stance_errors
+        names = e.marker_names
+        ax.bar(np.arange(len(names)) + 0.4 * i, e.per_marker_max_mm, width=0.4, label=f"{form}: max per marker")
+    if names is not None:
+        ax.set_xticks(np.arange(len(names)) + 0.2, names, rotation=90, fontsize=6)
+    ax.set(ylabel="stance error (mm)", title="Reconstruction error per marker (paper: 2.20 to 30.2 mm)")
+    ax.legend()
+    out.save_figure(fig, "marker_error.png")
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(an.t_s, an.ik_rms_mm, label="twin trial")
+    for run in runs:
+        ax.plot(run.t_s, run.ik_rms_mm, label=run.blade.label)
+    ax.set(xlabel="time (s)", ylabel="IK marker RMS (mm)", title="IK residual per frame")
+    ax.legend(fontsize=8)
+    out.save_figure(fig, "ik_residual.png")
