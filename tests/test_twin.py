@@ -1,0 +1,96 @@
+"""Digital-twin sprint data: Newton's law for the whole body, C3D round trip, layer A on the twin."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rspopt.errors import InputError
+from rspopt.identify import identify_legs
+from rspopt.measured import ComFromForce, read_c3d, stances_from_trial
+from rspopt.twin import CONTACT_SITES, TwinNoise, TwinSettings, make_twin, write_twin_c3d
+
+FOOT = {"prosthetic": ("RBL10", "RBM10"), "intact": ("LMT1", "LMT5")}
+
+
+@pytest.fixture(scope="module")
+def twin():
+    """The Xtreme twin over 4 stances with the default noise (1 mm, 5 N, 1 N m)."""
+    return make_twin(TwinSettings(recording="xtreme", n_stances=4, seed=3))
+
+
+def test_plates_obey_newton_for_the_whole_body(twin):
+    # Exact data: the plates' sum is m (a_COM + g) of the model's motion, recomputed by Pinocchio.
+    exact = twin.newton_residual_n(noisy=False)
+    assert np.abs(exact).max() < 1e-6
+    # Recorded data: the residual is the plates' noise, SD sqrt(n_plates) x 5 N per axis.
+    noisy = twin.newton_residual_n()
+    expected = np.sqrt(twin.plate_force_n.shape[1]) * twin.settings.noise.force_n
+    assert np.all(np.abs(noisy.std(axis=0) / expected - 1) < 0.2)
+    assert np.all(np.abs(noisy.mean(axis=0)) < 4 * expected / np.sqrt(len(noisy)))
+
+
+def test_com_is_the_slip_com_and_contacts_stay_on_the_cop(twin):
+    from rspopt.kinematics import body_trajectory
+
+    bt = body_trajectory(twin.human, twin.motion.q, twin.motion.v, twin.motion.a)
+    assert np.abs(bt.com_m - twin.com_m).max() < 1e-9
+    assert twin.contact_slip_mm < 1.0
+    assert set(CONTACT_SITES) == {"prosthetic", "intact"}
+    # Each stance lands on its own plate and loads no other.
+    for i, cop in enumerate(twin.steps["cop_m"]):
+        assert twin.layout.contains(i, cop[None])[0]
+        loaded = np.abs(twin.plate_force_true_n[:, :, 1]) > 0
+        t0, t1 = twin.steps["t_touchdown_s"][i], twin.steps["t_liftoff_s"][i]
+        inside = (twin.force_t_s > t0 + 1e-3) & (twin.force_t_s < t1 - 1e-3)
+        assert loaded[inside, i].all() and not np.delete(loaded[inside], i, axis=1).any()
+
+
+def test_seeded_and_reproducible():
+    cfg = TwinSettings(recording="xtreme", n_stances=2, seed=5)
+    a, b = make_twin(cfg), make_twin(cfg)
+    assert np.array_equal(a.markers_m, b.markers_m) and np.array_equal(a.plate_force_n, b.plate_force_n)
+    c = make_twin(TwinSettings(recording="xtreme", n_stances=2, seed=6))
+    assert not np.array_equal(a.markers_m, c.markers_m)
+    assert np.array_equal(a.markers_true_m, c.markers_true_m)
+
+
+def test_c3d_reads_back_with_the_77_labels(twin, tmp_path):
+    path = write_twin_c3d(twin, tmp_path / "twin.c3d")
+    trial = read_c3d(path)
+    assert trial.markers.labels == twin.marker_names and len(trial.markers.labels) == 77
+    assert trial.markers.rate_hz == 200.0 and trial.forces.rate_hz == 2000.0
+    assert trial.axes_description() == "x_lab = +x_file, y_lab = +z_file, z_lab = -y_file"
+    assert np.abs(trial.markers.positions_m - twin.markers_m).max() < 1e-6  # float32 in mm
+    assert trial.forces.force_n.shape == twin.plate_force_n.shape
+    assert np.abs(trial.forces.force_n - twin.plate_force_n).max() < 1e-3
+    # COP from the moment channels: the true COP to within moment noise / force (1 N m / 500 N).
+    loaded = twin.plate_force_true_n[:, :, 1] > 500
+    err = np.linalg.norm(trial.forces.cop_m[loaded] - twin.plate_cop_m[loaded], axis=1)
+    assert err.max() < 0.01
+
+
+def test_layer_a_recovers_the_blade_stiffness(twin, tmp_path):
+    # The lab's processing: stances from plates and force-integrated COM, legs from foot markers.
+    trial = read_c3d(write_twin_c3d(twin, tmp_path / "twin.c3d"))
+    com = ComFromForce(twin.human.total_mass_kg, tuple(twin.com_m[0]), tuple(twin.com_velocity_m_per_s[0]))
+    stances = stances_from_trial(trial, com=com, foot_markers=FOOT)
+    assert [s.leg for s in stances] == list(twin.steps["leg"])
+    fits = identify_legs(stances, bootstrap=0)
+    for leg in ("prosthetic", "intact"):
+        truth = twin.biped.leg(leg)
+        assert fits[leg].success
+        assert abs(fits[leg].K / truth.K - 1) < 0.02  # stated tolerance: 2 %
+        assert abs(fits[leg].L0 - truth.L0) < 5e-3
+
+
+def test_bad_settings_name_the_field():
+    with pytest.raises(InputError) as e:
+        TwinSettings(recording="cheetah")
+    assert e.value.field == "twin.recording"
+    with pytest.raises(InputError) as e:
+        TwinSettings(force_rate_hz=1500.0)
+    assert e.value.field == "twin.force_rate_hz"
+    with pytest.raises(InputError) as e:
+        TwinNoise(marker_mm=-1.0)
+    assert e.value.field == "twin.noise.marker_mm"
