@@ -2,19 +2,22 @@
 
     python benchmarks/bench_gait.py [--repeats 7]
 
-Problems (all on the Table 1 subject, the default co-design problem's bounds):
+Problems (all on the Table 1 subject with the default co-design problem's bounds):
 
-* periodic: control-free periodic two-step stride at 7.11 m/s, Xtreme blade (K, D fixed),
-  minimising effort per metre;
-* codesign: the default co-design (blade K free, D on the Sprinter loss-factor curve);
-* continuation: the periodic gait traced over 21 speeds (6.6 to 7.6 m/s) with warm starts.
+* periodic stride: control-free periodic two-step stride at 7.11 m/s minimising effort per
+  metre, blade K, D held at the co-design optimum (a problem with a unique optimum);
+* periodic Xtreme: the same with the Xtreme blade (several local optima: the solvers may differ);
+* co-design: the default co-design (blade K free, D on the Sprinter loss-factor curve);
+* continuation: the periodic stride traced over 21 speeds (6.6 to 7.6 m/s) with warm starts.
 
-Each is solved by rspopt (SX nlpsol built once, solved many times), by the same NLP posed in
-rockit (multi-stage multiple shooting, same intervals and RK4 steps, Ipopt, expand=True, same
-options and initial guess) and by scipy: root finding on the stride map (solve_ivp with events)
-for the periodic gait at rspopt's optimal touchdown control, SLSQP over the shooting for the
-co-design. Times are medians of wall time on this machine, which other work shares while it
-runs: compare the ratios, not the absolute numbers.
+Each is solved by rspopt (SX nlpsol built once, solved many times, cold from the simulator
+guess and warm from its own solution), by the same NLP posed in rockit (multi-stage multiple
+shooting, same intervals and RK4 steps, Ipopt, expand=True, the same Ipopt options and initial
+guess; no-pull constraint at every RK4 step as rspopt, or at the nodes only) and by scipy: root
+finding on the exact stride map (solve_ivp, DOP853, events) for the periodic gait at rspopt's
+optimal touchdown control, SLSQP over the shooting for the co-design. Times are medians of
+wall time (and CPU time) on this machine, which other work shares while it runs: compare the
+ratios, not the absolute numbers.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import minimize, root
 
 from rspopt.dynamics import stance_terms
-from rspopt.gait.periodic import default_codesign_problem
+from rspopt.gait.periodic import default_codesign_problem, solve_codesign
 from rspopt.gait.problems import BladeDesign, CodesignProblem, PeriodicGaitProblem
 from rspopt.gait.stability import continuation
 from rspopt.gait.transcription import GaitTranscription
@@ -43,7 +46,7 @@ IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.
          "ipopt.linear_solver": "mumps"}  # the options rspopt uses
 
 
-def problems() -> tuple[PeriodicGaitProblem, PeriodicGaitProblem, CodesignProblem]:
+def problems(nlp: GaitTranscription | None = None) -> tuple[PeriodicGaitProblem, PeriodicGaitProblem, CodesignProblem]:
     """(periodic gait with the co-design optimum's blade, the same with the Xtreme blade, co-design).
 
     The first periodic problem has a unique optimum (it is the co-design optimum with the blade
@@ -51,8 +54,8 @@ def problems() -> tuple[PeriodicGaitProblem, PeriodicGaitProblem, CodesignProble
     several local optima, and which one a solver finds depends on its path.
     """
     cod = default_codesign_problem()
-    opt_blade = (23805.851358, cod.design.loss_factor * math.sqrt(23805.851358 * cod.gait.biped.mass_kg))
-    periodic = cod.gait.with_(biped=cod.gait.biped.with_blade(K=opt_blade[0], D=opt_blade[1]))
+    opt = solve_codesign(cod, transcription=nlp).require_success()
+    periodic = cod.gait.with_(biped=cod.gait.biped.with_blade(K=opt.K, D=opt.D))
     xt = table1_recording("xtreme").prosthetic
     xtreme = cod.gait.with_(biped=cod.gait.biped.with_blade(K=xt.K, D=xt.D))
     return periodic, xtreme, cod
@@ -146,7 +149,7 @@ def rockit_solver(problem: PeriodicGaitProblem, design: BladeDesign | None, nlp:
             sf, xf = stages[i]
             ocp.subject_to(sf.at_tf(xf[1]) == stn.at_t0(hn))
             ocp.subject_to(sf.at_tf(xf[3]) <= 0)
-            ocp.subject_to(sf.at_t0(xf[1]) >= stn.at_t0(hn))
+            ocp.subject_to(sf.at_t0(xf[1]) >= stn.at_t0(hn) + problem.liftoff_clearance_m)
     ocp.subject_to(stl.at_tf(sl_[2]) == st0.at_t0(s0[2]))
     ocp.subject_to(stl.at_tf(sl_[3]) == st0.at_t0(s0[3]))
     stride = stl.at_tf(sl_[0]) - st0.at_t0(s0[0])
@@ -262,7 +265,8 @@ def scipy_codesign(problem: CodesignProblem, z0: np.ndarray):
         if r is None:
             return -np.ones(14)
         legs, s1, T, st, fl, margins = r
-        out = list(margins)  # liftoff at or above the next touchdown height (simulator's rule)
+        # Liftoff at or above the next touchdown height (the simulator's rule), with the clearance.
+        out = [c - gp.liftoff_clearance_m for c in margins]
         out += [legs[l][0] * math.sin(legs[l][4]) - legs[l][3] for l in legs]  # no pull at touchdown
         for ph_t, ph in zip(st, [p for p in gp.schedule.phases if p.kind == "stance"]):
             out += [ph_t - ph.min_duration_s, ph.max_duration_s - ph_t]
@@ -299,10 +303,10 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     args = ap.parse_args()
     rk_repeats = max(1, args.repeats // 2)
-    periodic, xtreme, cod = problems()
     t0 = time.perf_counter()
-    nlp = GaitTranscription(periodic.schedule)
+    nlp = GaitTranscription(default_codesign_problem().gait.schedule)
     build = time.perf_counter() - t0
+    periodic, xtreme, cod = problems(nlp)
     M = nlp.settings.rk4_steps_per_interval
     load = os.getloadavg()
     print(f"machine: {os.cpu_count()} cores, load average {load[0]:.2f} (shared with other work while measuring)")

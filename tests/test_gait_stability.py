@@ -69,6 +69,31 @@ def test_second_periodic_gait_at_68_deg_is_found_and_labelled(nlp) -> None:
     assert not fl.stable and fl.nontrivial[0].real == pytest.approx(1.687, abs=1e-2)
 
 
+def test_codesign_optimum_multipliers_match_the_simulator() -> None:
+    # A damped, pre-compressed biped gait under the paper's control law (touchdown held at the
+    # optimum's H0, theta0): the 2x2 stride map of the simulator, by central differences.
+    from rspopt.gait.periodic import default_codesign_problem, solve_codesign
+    from rspopt.gait.problems import BladeDesign
+
+    prob = default_codesign_problem()
+    nlp = GaitTranscription(prob.gait.schedule)
+    opt = solve_codesign(prob, transcription=nlp).require_success()
+    held = prob.gait.with_(biped=opt.biped, control=TouchdownControl(free=False))
+    fl = floquet_multipliers(opt, held, transcription=nlp, design=BladeDesign((opt.K, opt.K), (opt.D, opt.D)))
+    assert fl.min_liftoff_clearance_m > 5e-4  # perturbations below stay on the smooth side
+    s0 = opt.initial_state
+
+    def stride(v):
+        res = simulate_sprint(opt.biped, InitialState(0.0, s0[1], v[0], v[1], "prosthetic"),
+                              SimulationSettings(finish_distance_m=1e3, max_steps=3))
+        return res.steps.touchdown_state[2][2:]
+
+    h = 1e-6
+    J = np.column_stack([(stride(s0[2:] + e) - stride(s0[2:] - e)) / (2 * h) for e in np.eye(2) * h])
+    assert np.allclose(np.sort(np.linalg.eigvals(J).real), np.sort(fl.multipliers.real), atol=1e-4)
+    assert not fl.conservative and fl.nontrivial.size == 2
+
+
 def test_damped_gait_multipliers_are_not_structural() -> None:
     th = math.radians(68.0)
     leg = LegParams(1.0, 2.0e4, 50.0, math.sin(th) - 0.01, th)

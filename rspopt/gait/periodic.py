@@ -313,9 +313,13 @@ def default_codesign_problem(*, speed_m_per_s: float = 7.11, loss_factor: float 
       [0.10, 0.30] s and flights in [0.10, 0.50] s (sprint-like contact and flight times).
     * Design: K in [8, 40] kN/m; D coupled to K by the Sprinter blade's own loss factor
       ``eta = D / sqrt(K m) = 8.77 / sqrt(16900 * 66.5)`` (a carbon-fibre material constant).
-    * Objective: effort per metre (J/m). The minimum-contact-time limit is what makes the
-      trade-off: a stiffer blade shortens stance (less energy lost per step) until the
-      contact-time floor forces longer, costlier steps; the optimum is interior in K.
+    * Liftoff at least 1 mm above the next leg's touchdown height (``liftoff_clearance_m``), so
+      the optimum stays on the smooth side of the paper's touchdown rule.
+    * Objective: effort per metre (J/m). The contact-time floor and the liftoff clearance make
+      the trade-off: a stiffer blade shortens stance (less energy lost per step) until the
+      contact-time floor forces longer, costlier steps; the optimum is interior in K
+      (about 23.9 kN/m, D about 10.4 Ns/m), unique in a multi-start, with a positive reduced
+      Hessian.
     """
     rec = table1_recording("sprinter_1e90")
     m = paper_subject().mass_kg
@@ -327,6 +331,7 @@ def default_codesign_problem(*, speed_m_per_s: float = 7.11, loss_factor: float 
         speed_m_per_s=speed_m_per_s,
         control=TouchdownControl(free=True, height_bounds_m=(0.80, 1.06), angle_bounds_rad=(1.10, 1.50)),
         objective=GaitObjective(effort_weight=1.0),
+        liftoff_clearance_m=1e-3,
     )
     return CodesignProblem(gait, BladeDesign((8.0e3, 4.0e4), (0.0, 200.0), eta))
 

@@ -186,6 +186,12 @@ class PeriodicGaitProblem:
         What to minimise.
     limits:
         Force and deflection limits.
+    liftoff_clearance_m:
+        How far above the next leg's touchdown height the COM must be at liftoff, m (>= 0). The
+        paper's rule touches down at once when the COM is already below H0 at liftoff, so a gait
+        that lifts off exactly at that height sits on the switch between two motions; a small
+        clearance keeps an optimum on the smooth side (and its stride map differentiable). Zero
+        suits the symmetric gaits of the standard SLIP, which lift off exactly at H0.
     gravity_m_per_s2:
         g, m/s^2.
     """
@@ -198,9 +204,14 @@ class PeriodicGaitProblem:
     control: TouchdownControl = field(default_factory=TouchdownControl)
     objective: GaitObjective = field(default_factory=GaitObjective)
     limits: GaitLimits = field(default_factory=GaitLimits)
+    liftoff_clearance_m: float = 0.0
     gravity_m_per_s2: float = GRAVITY_M_PER_S2
 
     def __post_init__(self) -> None:
+        v = self.liftoff_clearance_m
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise InputError("must be a number >= 0 m", field="liftoff_clearance_m", value=v)
+        object.__setattr__(self, "liftoff_clearance_m", float(v))
         object.__setattr__(self, "speed_m_per_s", _optional_positive("speed_m_per_s", self.speed_m_per_s))
         object.__setattr__(self, "energy_j", _optional_positive("energy_j", self.energy_j))
         object.__setattr__(self, "speed_bounds_m_per_s",

@@ -49,6 +49,10 @@ class FloquetResult:
         True when every non-trivial multiplier has modulus < 1.
     conservative:
         Whether the model conserves energy (the multiplier at 1 is then structural).
+    min_liftoff_clearance_m:
+        Smallest height of a liftoff above the next touchdown height, m. Near zero the paper's
+        rule (touch down at once when already below H0) switches for some perturbations, and
+        the multipliers describe the smooth side of the stride map only.
     """
 
     monodromy: np.ndarray
@@ -56,6 +60,7 @@ class FloquetResult:
     nontrivial: np.ndarray
     stable: bool
     conservative: bool
+    min_liftoff_clearance_m: float
 
     @property
     def verdict(self) -> str:
@@ -104,7 +109,9 @@ def floquet_multipliers(
     else:
         nontrivial = mult
     stable = bool(np.all(np.abs(nontrivial) < 1.0))
-    return FloquetResult(M, mult, nontrivial, stable, conservative)
+    clearance = [sol_ph.state[0, 1] - solution.legs[problem.schedule.next_stance(i).leg].H0
+                 for i, sol_ph in enumerate(solution.phases) if sol_ph.kind == "flight"]
+    return FloquetResult(M, mult, nontrivial, stable, conservative, float(min(clearance)))
 
 
 @dataclass(frozen=True)

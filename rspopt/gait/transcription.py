@@ -335,7 +335,7 @@ class GaitTranscription:
             if family in ("touchdown_descending", "touchdown_tension"):
                 lo = -np.inf
             elif family == "liftoff_height":
-                hi = np.inf
+                lo, hi = problem.liftoff_clearance_m, np.inf
             elif family.startswith("stance_force:"):
                 lo = -lim.force_limit(family.split(":")[1]) / weight
             elif family.startswith("compression:"):
