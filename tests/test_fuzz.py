@@ -114,10 +114,13 @@ def test_mutated_shipped_problems_raise_input_error_only(doc):
     _parses_or_input_error(doc)
 
 
-def test_shipped_problems_are_valid():
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_shipped_problems_are_valid(name):
     # The mutations start from valid files, so a rejection is the mutation's doing.
-    for name, doc in SHIPPED.items():
-        assert _parses_or_input_error(doc), name
+    try:
+        parse_problem(SHIPPED[name], file=f"problems/{name}.toml")
+    except InputError as err:
+        pytest.fail(f"a shipped problem does not validate: {err.one_line()}")
 
 
 ODD_VALUES = ("x", "", -1, 0, 2**63 - 1, -1e308, float("nan"), float("inf"), True, [], [1.0, "a"], {}, {"K": 1.0})
