@@ -7,7 +7,6 @@ prints it as one line and exits with status 2; ``--debug`` shows the traceback.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["InputError", "SolverFailure"]
@@ -74,9 +73,10 @@ class InputError(ValueError):
         return InputError(self.reason, **kwargs)
 
 
-@dataclass(frozen=True)
 class SolverFailure(RuntimeError):
     """A numerical solve that did not converge, raised by ``require_success()``.
+
+    (A plain exception, not a frozen dataclass: Python must be able to attach a traceback.)
 
     Attributes
     ----------
@@ -86,8 +86,7 @@ class SolverFailure(RuntimeError):
         What was being solved and why it failed.
     """
 
-    status: str
-    message: str
-
-    def __str__(self) -> str:
-        return f"{self.message} (solver status: {self.status})"
+    def __init__(self, status: str, message: str) -> None:
+        self.status = status
+        self.message = message
+        super().__init__(f"{message} (solver status: {status})")

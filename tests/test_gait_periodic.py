@@ -76,12 +76,9 @@ def test_fixed_paper_control_has_no_periodic_gait(nlp) -> None:
     assert not sol.success
     assert sol.worst_family != ""
     assert sol.worst_family in sol.message
-    try:
+    with pytest.raises(SolverFailure) as err:
         sol.require_success()
-    except SolverFailure as err:  # not pytest.raises: SolverFailure is a frozen dataclass
-        assert err.status == sol.status
-    else:
-        raise AssertionError("require_success() did not raise")
+    assert err.value.status == sol.status
 
 
 def test_intact_first_schedule(sprinter) -> None:
