@@ -920,6 +920,9 @@ def run_points(
     pool with it, but never a committed point. Its points are retried one per task; a point
     lost again is then retried alone, with nothing else running, and recorded as ``crashed``
     only if it kills its worker even so: the point that kills a worker takes only itself down.
+    On Dask the scheduler first reruns a task whose worker died on other workers (its
+    ``distributed.scheduler.allowed-failures``, 3 by default) and then raises ``KilledWorker``,
+    which is handled the same way.
 
     Returns
     -------

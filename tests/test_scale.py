@@ -377,6 +377,24 @@ def test_a_worker_that_dies_loses_only_its_own_point(tmp_path):
     assert summary["counts"] == {"ok": 18, "crashed": 2}
 
 
+def test_a_dask_worker_that_dies_loses_only_its_own_point(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    study = ('[study]\nmethod = "grid"\nchunk_size = 4\n[[study.parameters]]\npath = "blades[0].K"\n'
+             'values = [1.6e4, 1.7e4, 1.8e4, 1.9e4, 2.0e4, 2.1e4, 2.2e4, 2.3e4]')
+    # The scheduler gives up on a task at its first dead worker (default: 3), to keep this short.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                      dashboard_address=None) as cluster:
+            summary, run = scale.solve_study(_problem(study), results_dir=tmp_path,
+                                             scheduler=cluster.scheduler_address, evaluators={"forward": _killing})
+    recs = read_points(run / "catalogue.sqlite")
+    assert [(r.parameters["blades[0].K"], r.status) for r in recs] == \
+        [(k, "crashed" if k == 2.0e4 else "ok") for k in (1.6e4, 1.7e4, 1.8e4, 1.9e4, 2.0e4, 2.1e4, 2.2e4, 2.3e4)]
+    assert "KilledWorker" in recs[4].error
+
+
 # ------------------------------------------------------------------------------------------
 # Interruption and resume
 # ------------------------------------------------------------------------------------------
