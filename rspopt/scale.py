@@ -58,7 +58,6 @@ import re
 import shutil
 import socket
 import time
-import tomllib
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
 from concurrent.futures import wait as _wait_futures
 from concurrent.futures.process import BrokenProcessPool
@@ -517,17 +516,9 @@ def _check_new_keys(spec: StudySpec, base_raw: Mapping[str, Any], file: str | Pa
 
 def load_scaled(path: str | Path, *, base_dir: str | Path = ".") -> ScaledProblem:
     """Read a problem file with a ``[study]`` section (see :func:`parse_scaled`)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError("no such problem file", file=path)
-    try:
-        with path.open("rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"not valid TOML: {err}", file=path) from None
-    except UnicodeDecodeError:
-        raise InputError("not a text (UTF-8) file", file=path) from None
-    return parse_scaled(raw, file=path, base_dir=base_dir)
+    from .problem import read_toml
+
+    return parse_scaled(read_toml(path), file=Path(path), base_dir=base_dir)
 
 
 # --------------------------------------------------------------------------------------------
