@@ -174,6 +174,27 @@ class GaitSolution:
         name, v = max(self.violation_by_family.items(), key=lambda kv: kv[1])
         return name if v > self.tolerance else ""
 
+    def periodicity_error(self) -> np.ndarray:
+        """Independent check of periodicity: one stride re-run by the forward simulator.
+
+        The returned gait's biped (with its touchdown control, K and D) is simulated from the
+        stride's first touchdown state by :func:`rspopt.simulate.simulate_sprint` (its own RK4
+        at 0.5 ms with exact events, nothing shared with the NLP's discretisation but the
+        dynamics). Returns the state at the touchdown that starts the next stride minus the
+        initial state, forward position shifted by the stride length (m, m, m/s, m/s): zero
+        for an exactly periodic gait.
+        """
+        from ..simulate import InitialState, SimulationSettings, simulate_sprint
+
+        if self.biped is None:
+            raise SolverFailure(self.status, "no gait to re-integrate: " + self.message)
+        n_steps = sum(1 for p in self.phases if p.kind == "stance")
+        res = simulate_sprint(self.biped, InitialState(*self.initial_state, first_leg=self.phases[0].leg),
+                              SimulationSettings(finish_distance_m=1e3, max_steps=n_steps + 1))
+        if len(res.steps) < n_steps + 1:
+            return np.full(4, np.inf)
+        return res.steps.touchdown_state[n_steps] - self.initial_state - np.array([self.stride_length_m, 0, 0, 0])
+
     def require_success(self) -> "GaitSolution":
         """Return ``self`` if the solve succeeded, else raise :class:`SolverFailure`."""
         if not self.success:
