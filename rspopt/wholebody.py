@@ -254,6 +254,8 @@ class BladeRun:
         Frames whose SLIP state lies outside the map's training range.
     n_prosthetic_stances:
         Prosthetic stances in the run.
+    step_lengths_m:
+        Distances between successive COPs of the simulated SLIP, m (how regular its gait is).
     """
 
     blade: SimBlade
@@ -268,6 +270,7 @@ class BladeRun:
     bending_n_m: np.ndarray
     outside_training_fraction: float
     n_prosthetic_stances: int
+    step_lengths_m: tuple[float, ...]
 
 
 def simulate_blade(
@@ -331,13 +334,15 @@ def simulate_blade(
     return BladeRun(blade, inputs.t_s, legs[k], ik.rms_mm, ik.success, idr.residual_force_pct_bw, raw.residual_force_pct_bw,
                     com_error_mm,
                     idr.hip_torque("prosthetic")[:, 0], idr.blade_bending_moment_n_m, rec.outside_training_fraction,
-                    int(sum(1 for l in steps.leg[:n_stances] if l == "prosthetic")))
+                    int(sum(1 for l in steps.leg[:n_stances] if l == "prosthetic")),
+                    tuple(float(d) for d in np.diff(steps.cop_x_m[:n_stances])))
 
 
 def stance_profile(values: np.ndarray, stance_leg: np.ndarray, leg: str = "prosthetic", n: int = 51) -> np.ndarray:
     """Mean of ``values`` (n_frames, ...) over the complete stances of ``leg``, on 0-100 % of stance.
 
-    Returns ``(n, ...)``; NaN rows when the leg has no stance of at least 3 frames.
+    Returns ``(n, ...)``; NaN rows when the leg has no stance of at least 3 frames. NaN values
+    (frames left out) are skipped in the mean over stances.
     """
     on = np.asarray(stance_leg) == leg
     runs, k = [], 0
@@ -359,7 +364,12 @@ def stance_profile(values: np.ndarray, stance_leg: np.ndarray, leg: str = "prost
     for a, b in runs:
         x = np.linspace(0, 1, b - a)
         out.append(np.stack([np.interp(u, x, c) for c in values[a:b].reshape(b - a, -1).T], axis=1).reshape((n,) + values.shape[1:]))
-    return np.mean(out, axis=0)
+    with np.errstate(all="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns stay NaN
+            return np.nanmean(out, axis=0)
 
 
 # --------------------------------------------------------------------------------------------
@@ -376,7 +386,8 @@ class WholeBodyStudy:
     ``moment_n_m``, and ``[[twin.trials]]`` each with ``recording`` and optional
     ``speed_m_per_s``, ``touchdown``); ``[reconstruction]`` (``forms``, ``quadratic_features``, ``map_recording``: the
     twin the maps are fitted on, ``cutoff_hz``); ``[simulation]`` (``n_stances``, the legs and
-    touchdown rule come from the map twin) and ``[[blades]]`` (``name``, ``K`` N/m, ``D`` N s/m,
+    touchdown rule come from the map twin; ``max_ik_rms_mm``: frames whose IK residual is larger
+    are left out of the hip-torque and bending results) and ``[[blades]]`` (``name``, ``K`` N/m, ``D`` N s/m,
     optional ``label``) or ``stiffness_scales`` applied to a Table 1 blade.
     """
 
@@ -389,6 +400,7 @@ class WholeBodyStudy:
     map_recording: str
     cutoff_hz: float | None
     sim_stances: int
+    max_ik_rms_mm: float
     blades: tuple[SimBlade, ...]
     source: str
     resolved: dict = field(repr=False, compare=False)
@@ -440,6 +452,7 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     rt.done()
     st = top.table("simulation", {})
     sim_n = st.int("n_stances", 4, ge=2, le=20)
+    max_rms = st.float("max_ik_rms_mm", 20.0, gt=0)
     st.done()
     blades = []
     for bt in top.tables("blades"):
@@ -458,7 +471,7 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
                  "plate_length_m": plen, "plate_width_m": pwid, "noise": noise,
                  "trials": [{"recording": t.recording, "speed_m_per_s": t.speed, "touchdown": t.touchdown} for t in twins]},
         "reconstruction": {"forms": list(forms), "quadratic_features": list(feats), "map_recording": map_rec, "cutoff_hz": cutoff},
-        "simulation": {"n_stances": sim_n},
+        "simulation": {"n_stances": sim_n, "max_ik_rms_mm": max_rms},
         "blades": [{"name": b.name, "K": b.K, "D": b.D, "label": b.label} for b in blades],
     }
     if biped is not None:
@@ -466,7 +479,7 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     if subject.prosthetic_side is None:
         raise top.error("subject.prosthetic_side", "the whole-body study needs an amputee subject", "none")
     return WholeBodyStudy(name, description, subject, tuple(twins), tuple(forms), tuple(feats), map_rec, cutoff, sim_n,
-                          tuple(blades), top.file, resolved)
+                          max_rms, tuple(blades), top.file, resolved)
 
 
 def _num(x) -> float | None:
@@ -497,7 +510,9 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         [mean over stance, max away from touchdowns] after the COM alignment,
         ``residual_before_alignment_pct_bw`` [mean, max over stance], ``com_error_mm`` [mean,
         max] of the IK model's COM from the SLIP's, ``ik_rms_mm`` [mean, max],
-        ``outside_training_fraction``, ``ik_success``.
+        ``outside_training_fraction``, ``ik_success``, ``step_lengths_m`` of the simulated SLIP, ``stance_frames_left_out``
+        (fraction of prosthetic stance frames whose IK residual exceeds ``max_ik_rms_mm``; the
+        hip and bending results skip them).
     success : bool
         False if any Ipopt solve (identification, reconstruction) or IK failed.
     messages : [str]
@@ -554,8 +569,15 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         run = simulate_blade(blade, map_twin.biped, map_twin.human, an.fits[form], an.inputs, an.markers_m,
                              speed_m_per_s=map_twin.settings.speed, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz)
         runs.append(run)
-        hip = stance_profile(run.hip_torque_n_m, run.stance_leg)
-        bend = run.bending_n_m[run.stance_leg == "prosthetic"]
+        # Frames whose reconstructed markers no rigid body fits are not a motion: left out.
+        good = run.ik_rms_mm <= study.max_ik_rms_mm
+        hip = stance_profile(np.where(good, run.hip_torque_n_m, np.nan), run.stance_leg)
+        bend = run.bending_n_m[(run.stance_leg == "prosthetic") & good]
+        pst = run.stance_leg == "prosthetic"
+        left_out = float(np.mean(~good[pst])) if pst.any() else 0.0
+        if left_out > 0:
+            summary["messages"].append(f"blade {blade.name}: {100 * left_out:.0f} % of the prosthetic stance frames left "
+                                       f"out (IK residual > {study.max_ik_rms_mm:g} mm)")
         st = run.stance_leg != ""
         away = away_from_touchdowns(run.stance_leg)
         summary["blades"][blade.name] = {
@@ -567,18 +589,19 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
                                                  _num(np.max(run.residual_before_alignment_pct_bw[st]))],
             "com_error_mm": [_num(np.mean(run.com_error_mm)), _num(np.max(run.com_error_mm))],
             "ik_rms_mm": [_num(np.mean(run.ik_rms_mm)), _num(np.max(run.ik_rms_mm))],
-            "outside_training_fraction": run.outside_training_fraction, "ik_success": run.ik_success}
+            "outside_training_fraction": run.outside_training_fraction, "ik_success": run.ik_success,
+            "step_lengths_m": list(run.step_lengths_m), "stance_frames_left_out": left_out}
         ok &= run.ik_success
         out.write_npz(f"blades/{blade.name}.npz", t_s=run.t_s, hip_torque_n_m=run.hip_torque_n_m,
                       bending_n_m=run.bending_n_m, residual_pct_bw=run.residual_pct_bw, ik_rms_mm=run.ik_rms_mm,
                       stance_leg=run.stance_leg.astype(str))
-    _figures(out, an, runs, map_twin.human)
+    _figures(out, an, runs, map_twin.human, study.max_ik_rms_mm)
     summary["success"] = bool(ok)
     summary["elapsed_s"] = time.perf_counter() - t0
     return summary
 
 
-def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel) -> None:
+def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel, max_rms_mm: float) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -587,7 +610,8 @@ def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel) ->
     u = np.linspace(0, 100, 51)
     fig, ax = plt.subplots(figsize=(6, 4))
     for run in runs:
-        ax.plot(u, stance_profile(run.hip_torque_n_m, run.stance_leg), label=f"{run.blade.label} (K {run.blade.K / 1e3:.1f} kN/m)")
+        good = run.ik_rms_mm <= max_rms_mm
+        ax.plot(u, stance_profile(np.where(good, run.hip_torque_n_m, np.nan), run.stance_leg), label=f"{run.blade.label} (K {run.blade.K / 1e3:.1f} kN/m)")
     ax.set(xlabel="prosthetic stance (%)", ylabel="hip torque, blade side (N m, extensor +)", title="Hip torque over stance (Fig. 7)")
     ax.legend(fontsize=8)
     out.save_figure(fig, "fig7_hip_torque.png")
@@ -599,7 +623,7 @@ def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel) ->
     axs[0].set(xlabel="prosthetic stance (%)", ylabel="bending moment (N m)", title="Twin trial, plate forces")
     axs[0].legend(fontsize=7)
     for run in runs:
-        b = run.bending_n_m[run.stance_leg == "prosthetic"]
+        b = run.bending_n_m[(run.stance_leg == "prosthetic") & (run.ik_rms_mm <= max_rms_mm)]
         if b.size:
             axs[1].plot(np.array(human.blade_joint_arc_m) * 100, np.abs(b).max(axis=0), "o-", label=run.blade.label)
     axs[1].set(xlabel="arc length from the blade's top (cm)", ylabel="peak |bending moment| (N m)", title="Simulated blades (Fig. 5)")
