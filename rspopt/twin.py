@@ -579,7 +579,6 @@ def make_twin(settings: TwinSettings | None = None, *, subject: Subject | None =
     """
     cfg = TwinSettings() if settings is None else settings
     human = twin_human(cfg.recording, subject)
-    rec = table1()[cfg.recording]
     g = GRAVITY_M_PER_S2
     mass = human.total_mass_kg
     biped = twin_biped(cfg, mass)

@@ -1,14 +1,32 @@
 """Layer C end to end: from a (twin) lab C3D to hip torques and blade bending for other blades.
 
 :func:`analyse_trial` reads a C3D (markers and plates), checks its labels against the model's
-marker set, runs inverse kinematics, identifies the SLIP legs (layer A: COM from the force by
-double integration, started from the IK model's COM at the first frame; legs from the foot
-markers nearest the COP), fits the reconstruction maps (Eq. 2-3, paper form and general
-quadratic) and runs inverse dynamics with the plates' forces. :func:`simulate_blade` applies a
-fitted map to a simulated SLIP motion of another blade with the COP kinematic constraint, runs
-IK and inverse dynamics with the SLIP's contact force, and returns the hip torque and blade
-bending over the prosthetic stances. The ``wholebody`` problem kind (:func:`parse_wholebody`,
-:func:`run_wholebody`) makes the twins, runs both and writes the paper's Fig. 5 and Fig. 7.
+marker set (every missing marker is named), runs inverse kinematics, identifies the SLIP legs
+(layer A: COM from the force by double integration, its initial position and velocity fitted to
+the IK model's COM over the trial; legs from the foot markers nearest the COP), fits the
+reconstruction maps (Eq. 2-3: the paper's form and the general quadratic) and runs inverse
+dynamics with the plates' forces. :func:`simulate_blade` applies a fitted map to a simulated
+SLIP motion of another blade with the COP kinematic constraint, runs IK, shifts the pelvis so
+that the model's COM is the SLIP's (:func:`rspopt.kinematics.align_com`: the SLIP's contact force
+is then consistent with the motion) and runs inverse dynamics with the SLIP's contact force.
+The ``wholebody`` problem kind (:func:`parse_wholebody`, :func:`run_wholebody`) makes the twins
+(:mod:`rspopt.twin`), runs both and writes the paper's Fig. 5 and Fig. 7.
+
+Conventions
+-----------
+* Hip torque: the flexion-extension component of the prosthetic-side hip (about the pelvis'
+  medio-lateral axis), positive = extensor (:meth:`InverseDynamicsResult.hip_torque`).
+* Bending moment: the internal moment about the blade's lateral axis at each blade joint, exerted
+  by the proximal on the distal part (:attr:`InverseDynamicsResult.blade_bending_moment_n_m`).
+* Floating-base residual: the force the world would have to add at the pelvis, % body weight. On
+  twin data the SLIP's force steps at touchdown (its spring lands pre-compressed); finite
+  differences of 200 Hz markers cannot follow a step, so residuals are also given away from the
+  touchdown frames (:func:`away_from_touchdowns`).
+* The maps are fitted on one twin (``map_recording``): the twins wear different blades, so a
+  blade marker of one is not the same point on the other.
+* A map holds SLIP states outside its training range at the range's bounds; reconstructed frames
+  that no rigid model fits (IK residual above ``max_ik_rms_mm``) are left out of the results and
+  counted in the summary.
 """
 
 from __future__ import annotations
@@ -31,7 +49,7 @@ from .params import GRAVITY_M_PER_S2, Biped, Subject, table1
 from .reconstruct import ContactConstraint, SlipInputs, fit_marker_map, reconstruct
 from .simulate import InitialState, SimulationSettings, simulate_sprint
 from .tomlcheck import Table
-from .twin import TwinNoise, TwinSettings, make_twin, slip_samples, twin_biped, twin_human, write_twin_c3d
+from .twin import TwinNoise, TwinSettings, make_twin, slip_samples, write_twin_c3d
 
 __all__ = [
     "FOOT_MARKERS",
