@@ -18,6 +18,7 @@ __all__ = [
     "com_height_over_time",
     "parameter_trend",
     "force_fit",
+    "line_with_marks",
 ]
 
 
@@ -138,4 +139,27 @@ def force_fit(stances: Sequence, L0: float, K: float, D: float, *, title: str = 
     a2.set_title("solid: measured, dashed: model", fontsize=9)
     fig.suptitle(title)
     fig.tight_layout()
+    return fig
+
+
+def line_with_marks(
+    x: Sequence[float],
+    y: Sequence[float],
+    *,
+    marks: Mapping[str, tuple[float, float]] = {},
+    xlabel: str,
+    ylabel: str,
+    title: str = "",
+    xscale: float = 1.0,
+):
+    """One curve with named points on or beside it (e.g. effort over K, optimum and blades)."""
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    ax.plot(np.asarray(x) / xscale, y, "-o", ms=3, color="tab:blue")
+    for name, (mx, my) in marks.items():
+        ax.plot(mx / xscale, my, "o", mfc="white", mec="black", ms=8)
+        ax.annotate(name, (mx / xscale, my), textcoords="offset points", xytext=(6, 6), fontsize=9)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
     return fig

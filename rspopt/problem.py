@@ -23,6 +23,7 @@ The kind-specific sections are documented on each ``*Study`` class.
 
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from dataclasses import asdict, dataclass, field
@@ -45,6 +46,7 @@ __all__ = [
     "ForwardStudy",
     "IdentifyStudy",
     "SprintCodesignStudy",
+    "CodesignStudy",
     "Study",
     "KINDS",
     "load_problem",
@@ -159,7 +161,34 @@ class SprintCodesignStudy:
     kind: str = "sprint_codesign"
 
 
-Study = Union[ForwardStudy, IdentifyStudy, SprintCodesignStudy]
+@dataclass(frozen=True)
+class CodesignStudy:
+    """Steady-running co-design: the blade's K, D solved jointly with a periodic stride.
+
+    Sections (all SI): ``[gait]`` (``speed_m_per_s``, ``first_leg``, ``stance_time_bounds_s``,
+    ``flight_time_bounds_s``, ``intervals_per_phase``, ``liftoff_clearance_m``); ``[control]``
+    (``free``, ``height_bounds_m``, ``angle_bounds_rad``); ``[objective]`` (``effort_weight``
+    on J/m, ``asymmetry_weight``, ``control_weight``); optional ``[limits]``
+    (``peak_force_n``, ``prosthetic_peak_force_n``, ``max_blade_deflection_m``); ``[design]``
+    (``K_bounds_n_per_m``, ``D_bounds_ns_per_m``, optional ``loss_factor``, D = eta sqrt(K m));
+    optional ``[solver]`` (``n_starts`` of the multi-start); optional ``[continuation]``
+    (``parameter = "speed_m_per_s"`` or ``"mass_kg"``, ``values``); ``[[blades]]`` to compare.
+    """
+
+    name: str
+    description: str
+    subject: Subject
+    biped: Biped
+    problem: Any
+    n_starts: int
+    continuation: tuple[str, tuple[float, ...]] | None
+    blades: tuple[Blade, ...]
+    source: str
+    resolved: dict = field(repr=False, compare=False)
+    kind: str = "codesign"
+
+
+Study = Union[ForwardStudy, IdentifyStudy, SprintCodesignStudy, CodesignStudy]
 
 
 # --------------------------------------------------------------------------------------------
@@ -353,7 +382,7 @@ def _parse_identify(top: Table, name: str, description: str, subject: Subject, b
 
 def _parse_blades(top: Table, *, required: bool) -> tuple[Blade, ...]:
     blades = []
-    for bt in top.tables("blades", None if not required else REQUIRED) or []:
+    for bt in top.tables("blades", REQUIRED if required else None):
         bname = bt.str("name")
         if not _NAME.match(bname):
             raise bt.error("name", "use letters, digits, _ and - only", bname)
@@ -426,10 +455,81 @@ def _parse_sprint_codesign(top: Table, name: str, description: str, subject: Sub
     return SprintCodesignStudy(name, description, subject, biped, problem, settings, blades, top.file, resolved)
 
 
+def _parse_codesign(top: Table, name: str, description: str, subject: Subject, biped: Biped) -> CodesignStudy:
+    from .gait.problems import (BladeDesign, CodesignProblem, GaitLimits, GaitObjective, PeriodicGaitProblem,
+                                TouchdownControl)
+    from .gait.schedule import StrideSchedule
+
+    gt = top.table("gait")
+    speed = gt.float("speed_m_per_s", gt=0)
+    first = gt.str("first_leg", "prosthetic", choices=("prosthetic", "intact"))
+    stance_b = _pair(gt, "stance_time_bounds_s", (0.10, 0.30), gt=0)
+    flight_b = _pair(gt, "flight_time_bounds_s", (0.10, 0.50))
+    n_int = gt.int("intervals_per_phase", 4, ge=1, le=50)
+    clearance = gt.float("liftoff_clearance_m", 0.0, ge=0)
+    gt.done()
+    ct = top.table("control", {})
+    free = ct.bool("free", True)
+    heights, angles = _pair(ct, "height_bounds_m", (0.80, 1.06), gt=0), _pair(ct, "angle_bounds_rad", (1.10, 1.50), gt=0)
+    if angles[1] >= math.pi / 2:
+        raise ct.error("angle_bounds_rad", "the touchdown angle must stay below pi/2 rad", list(angles))
+    control = TouchdownControl(free=free, height_bounds_m=heights, angle_bounds_rad=angles)
+    ct.done()
+    ot = top.table("objective", {})
+    objective = GaitObjective(ot.float("effort_weight", 1.0, ge=0), ot.float("asymmetry_weight", 0.0, ge=0),
+                              ot.float("control_weight", 0.0, ge=0))
+    ot.done()
+    lt = top.table("limits", {})
+    limits = GaitLimits(lt.float("peak_force_n", None, gt=0), lt.float("prosthetic_peak_force_n", None, gt=0),
+                        lt.float("max_blade_deflection_m", None, gt=0))
+    lt.done()
+    dt = top.table("design")
+    design = BladeDesign(_pair(dt, "K_bounds_n_per_m", gt=0), _pair(dt, "D_bounds_ns_per_m"),
+                         dt.float("loss_factor", None, ge=0))
+    dt.done()
+    st = top.table("solver", {})
+    n_starts = st.int("n_starts", 5, ge=1, le=100)
+    st.done()
+    cont = None
+    kt = top.table("continuation", None)
+    if kt is not None:
+        cont = (kt.str("parameter", choices=("speed_m_per_s", "mass_kg")), kt.floats("values", min_len=2, gt=0))
+        kt.done()
+    blades = _parse_blades(top, required=False)
+    try:
+        schedule = StrideSchedule.biped(first_leg=first, n_intervals=n_int, stance_bounds_s=stance_b,
+                                        flight_bounds_s=flight_b)
+        problem = CodesignProblem(PeriodicGaitProblem(biped, schedule=schedule, speed_m_per_s=speed, control=control,
+                                                      objective=objective, limits=limits,
+                                                      liftoff_clearance_m=clearance), design)
+    except InputError as err:
+        raise err.located(file=top.file) from None
+    resolved = _resolved_common(name, "codesign", description, subject, biped)
+    resolved["gait"] = {"speed_m_per_s": speed, "first_leg": first, "stance_time_bounds_s": list(stance_b),
+                        "flight_time_bounds_s": list(flight_b), "intervals_per_phase": n_int,
+                        "liftoff_clearance_m": clearance}
+    resolved["control"] = {"free": free, "height_bounds_m": list(control.height_bounds_m),
+                           "angle_bounds_rad": list(control.angle_bounds_rad)}
+    resolved["objective"] = {"effort_weight": objective.effort_weight, "asymmetry_weight": objective.asymmetry_weight,
+                             "control_weight": objective.control_weight}
+    resolved["limits"] = {k: v for k, v in (("peak_force_n", limits.peak_force_n),
+                                            ("prosthetic_peak_force_n", limits.prosthetic_peak_force_n),
+                                            ("max_blade_deflection_m", limits.max_blade_deflection_m)) if v is not None}
+    resolved["design"] = {"K_bounds_n_per_m": list(design.stiffness_bounds_n_per_m),
+                          "D_bounds_ns_per_m": list(design.damping_bounds_ns_per_m),
+                          **({"loss_factor": design.loss_factor} if design.loss_factor is not None else {})}
+    resolved["solver"] = {"n_starts": n_starts}
+    if cont is not None:
+        resolved["continuation"] = {"parameter": cont[0], "values": list(cont[1])}
+    resolved["blades"] = [{"name": b.name, "K": b.K, "D": b.D, "label": b.label} for b in blades]
+    return CodesignStudy(name, description, subject, biped, problem, n_starts, cont, blades, top.file, resolved)
+
+
 KINDS: dict[str, Callable[..., Any]] = {
     "forward": _parse_forward,
     "identify": _parse_identify,
     "sprint_codesign": _parse_sprint_codesign,
+    "codesign": _parse_codesign,
 }
 """Parser of each problem kind: ``(top, name, description, subject, biped) -> Study``."""
 

@@ -9,6 +9,7 @@ Keys of each summary are documented on its function. Every summary has ``kind``,
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Callable
 
@@ -18,10 +19,10 @@ from . import plots
 from .identify import identify_legs
 from .params import table1
 from .progress import progress_bar
-from .problem import ForwardStudy, IdentifyStudy, SprintCodesignStudy, Study
+from .problem import CodesignStudy, ForwardStudy, IdentifyStudy, SprintCodesignStudy, Study
 from .runfolder import RunFolder
 from .report import comparison_row_from_steps
-from .simulate import OUTCOMES, simulate_sprint, sprint_time_grid
+from .simulate import OUTCOMES, InitialState, SimulationSettings, simulate_sprint, sprint_time_grid
 from .synthetic import synthetic_dataset
 
 __all__ = ["run_study", "run_forward", "run_identify", "Progress", "quiet"]
@@ -315,7 +316,182 @@ def run_sprint_codesign(study: SprintCodesignStudy, out: RunFolder, *, progress:
     return summary
 
 
-RUNNERS = {"forward": run_forward, "identify": run_identify, "sprint_codesign": run_sprint_codesign}
+def _gait_row(label: str, sol) -> dict:
+    """A ``comparison`` row of a periodic gait solution (None where the solve failed)."""
+    ok = sol.success
+    pros = sol.legs.get("prosthetic") if ok else None
+    return {
+        "blade": label, "K_n_per_m": sol.K, "D_ns_per_m": sol.D, "feasible": ok, "status": sol.status,
+        "violated": None if ok else (sol.worst_family or sol.status),
+        "objective": sol.objective if ok else None,
+        "effort_j_per_m": sol.effort_j_per_m if ok else None,
+        "steady_speed_m_per_s": sol.speed_m_per_s if ok else None,
+        "peak_force_n": pros.peak_force_n if pros else None,
+        "max_compression_m": pros.max_compression_m if pros else None,
+        "step_asymmetry_pct": 100 * sol.step_time_asymmetry if ok else None,
+    }
+
+
+def _stride_trajectory(sol):
+    """One stride of a periodic gait re-run by the forward simulator (for plotting)."""
+    n_steps = sum(1 for p in sol.phases if p.kind == "stance")
+    res = simulate_sprint(sol.biped, InitialState(*sol.initial_state, first_leg=sol.phases[0].leg),
+                          SimulationSettings(finish_distance_m=1e3, max_steps=n_steps + 1))
+    tr = res.trajectory(sample_dt_s=1e-3)
+    keep = tr.t_s <= res.steps.t_touchdown_s[min(n_steps, len(res.steps) - 1)] + 1e-12
+    return type(tr)(*(getattr(tr, f)[keep] for f in ("t_s", "state", "leg", "cop_x_m", "force_n", "length_m")))
+
+
+def run_codesign(study: CodesignStudy, out: RunFolder, *, progress: Progress = quiet) -> dict:
+    """Steady-running co-design: blade K, D and a periodic stride at the target speed, jointly.
+
+    Summary keys
+    ------------
+    solver : {status, success, iterations, constraint_violation, solve_time_s, message}
+    optimum : {K_n_per_m, D_ns_per_m, objective, effort_j_per_m, effort_j_per_stride, speed_m_per_s,
+               stride_time_s, stride_length_m, step_asymmetry_pct, apex_heights_m, legs, periodicity_error}
+        ``legs`` has per leg K, D, H0, theta0, touchdown compression, stance time, peak force,
+        max compression; ``periodicity_error`` is the largest |state after one stride - start|
+        when the forward simulator re-runs the returned gait (m and m/s).
+    comparison : rows (optimum, then each blade on the same NLP with K, D fixed): objective,
+        effort, speed, peak force, compression, step asymmetry, feasible / violated family.
+    optimum_beats_feasible_blades : bool
+    identifiability : {reduced_hessian_eigenvalues, flat, active_bounds, active_constraints}
+    multistart : {n_starts, n_converged, unique, spread_objective, spread_K, spread_D}
+    stability : {multipliers: [[re, im]...], stable, min_liftoff_clearance_m}
+        Floquet multipliers of the optimum's stride map (touchdown control held).
+    sensitivity : {parameter: {objective, K, D}} derivatives of the optimum per unit parameter.
+    stiffness_scan : {K_n_per_m, effort_j_per_m} the same stride with the blade K fixed (D from the
+        loss factor when one is given, else the optimum's D).
+    continuation : {parameter, values, K_n_per_m, D_ns_per_m, objective, success}
+    """
+    from .gait.periodic import codesign_sensitivity, codesign_study
+    from .gait.stability import continuation, floquet_multipliers
+    from .gait.transcription import GaitTranscription
+
+    prob = study.problem
+    progress("building the periodic-gait co-design NLP (CasADi, Ipopt)")
+    tr = GaitTranscription(prob.gait.schedule)
+    blades = {b.label: (b.K, b.D) for b in study.blades} or None
+    progress(f"solving the co-design, the measured blades and a {study.n_starts}-start uniqueness check")
+    res = codesign_study(prob, n_starts=study.n_starts, blades=blades, transcription=tr)
+    sol = res.optimum
+    summary: dict = {"messages": []}
+    summary["solver"] = {"status": sol.status, "success": sol.success, "iterations": sol.iterations,
+                         "constraint_violation": sol.constraint_violation, "solve_time_s": sol.solve_time_s,
+                         "message": sol.message}
+    rows = [_gait_row("optimised blade", sol)] + [_gait_row(name, s) for name, s in res.comparison.blades.items()]
+    summary["comparison"] = rows
+    if not sol.success:
+        summary["messages"].append(f"the co-design NLP did not converge ({sol.status}): {sol.message}")
+        summary["success"] = False
+        return summary
+    err = sol.periodicity_error()
+    summary["optimum"] = {
+        "K_n_per_m": sol.K, "D_ns_per_m": sol.D, "objective": sol.objective, "effort_j_per_m": sol.effort_j_per_m,
+        "effort_j_per_stride": sol.effort_j, "speed_m_per_s": sol.speed_m_per_s, "stride_time_s": sol.stride_time_s,
+        "stride_length_m": sol.stride_length_m, "step_asymmetry_pct": 100 * sol.step_time_asymmetry,
+        "apex_heights_m": list(sol.apex_heights_m),
+        "legs": {leg: dataclasses.asdict(ls) for leg, ls in sol.legs.items()},
+        "periodicity_error": float(np.max(np.abs(err))),
+    }
+    if not float(np.max(np.abs(err))) < 1e-6:
+        summary["messages"].append(f"the forward simulator does not repeat the gait after one stride "
+                                   f"(error {np.max(np.abs(err)):.2e})")
+    beats = True
+    for row in rows[1:]:
+        if not row["feasible"]:
+            summary["messages"].append(f"{row['blade']} has no periodic gait under these constraints "
+                                       f"({row['violated']}): not comparable on this objective")
+        elif row["objective"] < sol.objective - 1e-9 * max(1.0, abs(sol.objective)):
+            beats = False
+            summary["messages"].append(f"{row['blade']} beats the optimum ({row['objective']:.6g} < {sol.objective:.6g})")
+    summary["optimum_beats_feasible_blades"] = beats
+    idf = res.identifiability
+    if idf is not None:
+        summary["identifiability"] = {"reduced_hessian_eigenvalues": idf.reduced_hessian_eigenvalues,
+                                      "flat": idf.flat, "active_bounds": list(idf.active_bounds),
+                                      "active_constraints": list(idf.active_constraints),
+                                      "degrees_of_freedom": idf.degrees_of_freedom}
+        if idf.flat:
+            summary["messages"].append("the optimum is flat (reduced Hessian nearly singular): K, D are not identifiable")
+    ms = res.multistart
+    if ms is not None:
+        summary["multistart"] = {"n_starts": len(ms.solutions), "n_converged": sum(s.success for s in ms.solutions),
+                                 "unique": ms.unique, "spread_objective": ms.spread[0], "spread_K": ms.spread[1],
+                                 "spread_D": ms.spread[2]}
+        if not ms.unique:
+            summary["messages"].append("the multi-start found more than one optimum within the bounds")
+    progress("stability (Floquet multipliers) and sensitivities of the optimum")
+    fl = floquet_multipliers(sol, prob.gait, transcription=tr, design=prob.design)
+    summary["stability"] = {"multipliers": [[float(np.real(z)), float(np.imag(z))] for z in fl.multipliers],
+                            "stable": fl.stable, "min_liftoff_clearance_m": fl.min_liftoff_clearance_m}
+    summary["sensitivity"] = codesign_sensitivity(prob, sol, transcription=tr)
+
+    progress("effort over blade stiffness (the same stride with K fixed)")
+    K_lo, K_hi = prob.design.stiffness_bounds_n_per_m
+    Ks = np.linspace(max(K_lo, 0.5 * sol.K), min(K_hi, 1.5 * sol.K), 15)
+    eta = prob.design.loss_factor
+    m = prob.gait.biped.mass_kg
+
+    def fixed_blade(k: float):
+        d = eta * np.sqrt(k * m) if eta is not None else sol.D
+        return prob.gait.with_(biped=prob.gait.biped.with_blade(K=float(k), D=float(d)))
+
+    scan = {}
+    # Traced outwards from the optimum in both directions, so the scan stays on its branch.
+    for side in (Ks[Ks >= sol.K], Ks[Ks < sol.K][::-1]):
+        if side.size:
+            c = continuation(fixed_blade, side, transcription=tr, start=sol)
+            scan.update({float(v): s for v, s in zip(c.values, c.solutions)})
+    ks = sorted(scan)
+    effort = [scan[k].effort_j_per_m if scan[k].success else None for k in ks]
+    summary["stiffness_scan"] = {"K_n_per_m": ks, "effort_j_per_m": effort}
+    marks = {"optimum": (sol.K, sol.effort_j_per_m)}
+    for row in rows[1:]:
+        if row["feasible"]:
+            marks[row["blade"]] = (row["K_n_per_m"], row["effort_j_per_m"])
+    out.save_figure(plots.line_with_marks(ks, [np.nan if e is None else e for e in effort], marks=marks, xscale=1e3,
+                                          xlabel="blade stiffness K (kN/m)", ylabel="effort (J/m)",
+                                          title=f"Effort of a periodic stride at {prob.gait.speed_m_per_s:g} m/s over K"),
+                    "effort_over_stiffness.png")
+    trajs = {"optimised blade": _stride_trajectory(sol)}
+    for name, s in res.comparison.blades.items():
+        if s.success:
+            trajs[name] = _stride_trajectory(s)
+    out.save_figure(plots.com_paths(trajs, x_max_m=10.0, title="COM over one periodic stride"), "stride_com.png")
+
+    if study.continuation is not None:
+        param, values = study.continuation
+        progress(f"continuation of the optimum over {param} ({len(values)} points, warm-started)")
+
+        def at(v: float):
+            if param == "speed_m_per_s":
+                return prob.gait.with_(speed_m_per_s=v)
+            return prob.gait.with_(biped=dataclasses.replace(prob.gait.biped, mass_kg=v))
+
+        def tick(i, v, s):
+            progress(f"  {param} = {v:g}: {'ok' if s.success else s.status}, K {s.K:.0f} N/m")
+
+        c = continuation(at, values, transcription=tr, design=prob.design, start=sol, callback=tick)
+        summary["continuation"] = {
+            "parameter": param, "values": list(c.values),
+            "K_n_per_m": [s.K if s.success else None for s in c.solutions],
+            "D_ns_per_m": [s.D if s.success else None for s in c.solutions],
+            "objective": [s.objective if s.success else None for s in c.solutions],
+            "success": [s.success for s in c.solutions], "jumps": list(c.jumps)}
+        out.save_figure(plots.parameter_trend({"optimal K": (c.values, [s.K / 1e3 if s.success else np.nan
+                                                                        for s in c.solutions])},
+                                              xlabel=param, ylabel="optimal blade K (kN/m)",
+                                              title="Continuation of the optimum"), "continuation.png")
+        if not all(s.success for s in c.solutions):
+            summary["messages"].append("some continuation points did not converge (see continuation.success)")
+    summary["success"] = bool(sol.success and beats)
+    return summary
+
+
+RUNNERS = {"forward": run_forward, "identify": run_identify, "sprint_codesign": run_sprint_codesign,
+           "codesign": run_codesign}
 
 
 def run_study(study: Study, out: RunFolder, *, progress: Progress = quiet) -> dict:

@@ -157,8 +157,10 @@ class Table:
         return Table(v, file=self.file, prefix=self.path(key))
 
     def tables(self, key: str, default: Any = _MISSING) -> list["Table"]:
-        """An array of tables (``[[key]]``)."""
+        """An array of tables (``[[key]]``); an empty list when absent and ``default`` is ``None``."""
         v = self._get(key, default)
+        if v is None:
+            return []
         if not isinstance(v, Sequence) or isinstance(v, str) or not all(isinstance(x, Mapping) for x in v):
             raise self.error(key, "must be an array of tables ([[...]])", v)
         return [Table(x, file=self.file, prefix=f"{self.path(key)}[{i}]") for i, x in enumerate(v)]

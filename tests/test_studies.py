@@ -65,3 +65,29 @@ def test_sprint_codesign_beats_every_blade_that_meets_the_limit(tmp_path):
     grid = np.load(tmp_path / "codesign_sprint100" / "design_map.npz")
     feasible = np.where(grid["violates_limits"], np.nan, grid["sprint_time_s"])
     assert np.nanmin(feasible) >= opt["simulated_sprint_time_s"] - 1e-6
+
+
+def test_codesign_sprinter_main_job(tmp_path):
+    problem = REPO / "problems" / "codesign_sprinter.toml"
+    text = problem.read_text().replace("values = [6.6, 6.8, 7.0, 7.11, 7.3, 7.5]", "values = [7.0, 7.11, 7.2]")
+    p = tmp_path / "codesign_sprinter.toml"
+    p.write_text(text)
+    assert main(["solve", str(p), "--results-dir", str(tmp_path), "--quiet", "--no-report"]) == 0
+    s = json.loads((tmp_path / "codesign_sprinter" / "summary.json").read_text())
+    assert s["solver"]["status"] == "Solve_Succeeded" and s["success"] is True
+    opt = s["optimum"]
+    # Independent re-integration by the forward simulator repeats the stride.
+    assert opt["periodicity_error"] < 1e-6
+    # Interior, unique, not flat.
+    assert 8.0e3 * 1.05 < opt["K_n_per_m"] < 4.0e4 * 0.95
+    assert s["multistart"]["unique"] is True and s["identifiability"]["flat"] is False
+    assert min(s["identifiability"]["reduced_hessian_eigenvalues"]) > 0
+    rows = {r["blade"]: r for r in s["comparison"]}
+    for name in ("Sprinter 1E90", "Xtreme"):
+        if rows[name]["feasible"]:
+            assert rows[name]["objective"] >= opt["objective"]
+        else:
+            assert any(name in m for m in s["messages"])
+    assert s["optimum_beats_feasible_blades"] is True
+    assert all(s["continuation"]["success"])
+    assert (tmp_path / "codesign_sprinter" / "effort_over_stiffness.png").is_file()

@@ -24,6 +24,7 @@ from .solution import GaitSolution
 from .transcription import GaitTranscription, TranscriptionSettings
 
 __all__ = [
+    "codesign_sensitivity",
     "solve_periodic_gait",
     "solve_codesign",
     "BladeComparison",
@@ -375,6 +376,59 @@ class CodesignStudy:
                          f"{'unique optimum' if ms.unique else 'NOT unique'} (spread objective {ms.spread[0]:.1e}, "
                          f"K {ms.spread[1]:.1e}, D {ms.spread[2]:.1e})")
         return "\n".join(lines)
+
+
+# Parameters of the gait NLP whose sensitivities a report shows, by their names in the NLP.
+_SENSITIVITY_PARAMETERS = {
+    "mass_kg": "m",
+    "loss_factor": "eta",
+    "prosthetic_L0_m": "L0:prosthetic",
+    "intact_L0_m": "L0:intact",
+}
+
+
+def codesign_sensitivity(
+    problem: CodesignProblem,
+    solution: GaitSolution,
+    *,
+    transcription: GaitTranscription,
+) -> dict[str, dict[str, float]]:
+    """Derivatives of a co-design optimum: objective, K* and D* per unit of a problem parameter.
+
+    From the KKT system at the solution (:func:`rspopt.gait.sensitivity.optimum_sensitivity`),
+    for the body mass, the loss factor, both rest lengths and the intact leg's stiffness (a
+    variable fixed by its bounds, so its sensitivity is that of the bound). Returns
+    ``{name: {"objective": d f*/dp, "K": d K*/dp (N/m per unit), "D": d D*/dp (N s/m per unit)}}``.
+    """
+    from .sensitivity import ParametricNLP, ParametricSolver, optimum_sensitivity
+
+    solution.require_success()
+    nlp_sym = transcription.nlp
+    nlp = ParametricNLP(nlp_sym["x"], nlp_sym["p"], nlp_sym["f"], nlp_sym["g"],
+                        *transcription.bounds(problem.gait, problem.design), x0=solution.x)
+    p0 = transcription.parameters(problem.gait, problem.design)
+    # Re-solve tightly from the optimum so the KKT system holds to high accuracy.
+    tight = ParametricSolver(nlp, warm_start=True).solve(p0, x0=solution.x, lam_g0=solution.lam_g,
+                                                          lam_x0=solution.lam_x).require_success()
+    xs = transcription.variable_slices()
+    scales = transcription.variable_scales()
+    k, d, k_int = xs["K:prosthetic"].start, xs["D:prosthetic"].start, xs["K:intact"].start
+    sens = optimum_sensitivity(nlp, tight, bounds=[("x", k_int)])
+    p_slices = transcription.parameter_slices()
+    out = {}
+    for name, p_name in _SENSITIVITY_PARAMETERS.items():
+        if p_name not in p_slices:
+            continue
+        i = p_slices[p_name].start
+        out[name] = {"objective": float(sens.df_dp[i]),
+                     "K": float(sens.dx_dp[k, i] * scales["K:prosthetic"]),
+                     "D": float(sens.dx_dp[d, i] * scales["D:prosthetic"])}
+    # The intact K is a variable held by equal bounds (raw units): moving both moves the value.
+    k_scale = scales["K:intact"]
+    out["intact_K_n_per_m"] = {"objective": float(sens.df_dbound_x[k_int] / k_scale),
+                               "K": float(sens.dx_dbounds[k, 0] * scales["K:prosthetic"] / k_scale),
+                               "D": float(sens.dx_dbounds[d, 0] * scales["D:prosthetic"] / k_scale)}
+    return out
 
 
 def codesign_study(

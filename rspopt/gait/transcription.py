@@ -578,6 +578,10 @@ class GaitTranscription:
         """Named slices of the raw decision vector (``"K:prosthetic"``, ``"T:0"``, ``"S:3"``, ...)."""
         return dict(self._X.slices)
 
+    def parameter_slices(self) -> Mapping[str, slice]:
+        """Named slices of the parameter vector ``p`` (``"m"``, ``"eta"``, ``"L0:intact"``, ...)."""
+        return dict(self._P.slices)
+
     def variable_scales(self) -> Mapping[str, float]:
         """Physical value = scale * raw value, per named slice."""
         return dict(self._X.scales)
