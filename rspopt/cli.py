@@ -31,6 +31,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--overwrite", action="store_true", help="replace an existing run folder once the new one is complete")
     s.add_argument("--debug", action="store_true", help="show tracebacks")
     s.add_argument("--quiet", action="store_true", help="no progress lines")
+    s.add_argument("--resume", action="store_true", help="continue an interrupted [study] (results/.partial-<name>/)")
+    s.add_argument("--workers", type=int, default=None, help="local worker processes of a [study] (default: all cores)")
+    s.add_argument("--scheduler", default=None, help="Dask scheduler address of a [study] (tcp://host:port)")
     s.add_argument("--no-report", action="store_true", help="do not build report.html / report.md at the end")
     r = sub.add_parser("report", help="rebuild report.html and report.md of a run folder (no solving)")
     r.add_argument("run_dir", type=Path)
@@ -56,6 +59,23 @@ def _solve(args: argparse.Namespace) -> int:
 
     def progress(line: str) -> None:
         print(f"[rspopt] {line}", file=sys.stderr, flush=True)
+
+    from .scale import ScaledProblem, solve_study
+
+    if isinstance(study, ScaledProblem):
+        if args.workers is not None and args.workers < 1:
+            raise InputError("must be >= 1", field="--workers", value=args.workers)
+        summary, final = solve_study(study, results_dir=args.results_dir, overwrite=args.overwrite,
+                                     resume=args.resume, workers=args.workers, scheduler=args.scheduler,
+                                     progress=(lambda p: None) if args.quiet else (lambda p: progress(str(p))))
+        print(f"{'ok' if summary['success'] else 'FAILED'}: {study.name} -> {final}")
+        print("  points: " + json.dumps(summary["counts"], sort_keys=True))
+        for line in summary["messages"]:
+            print(f"  {line}")
+        return 0 if summary["success"] else 1
+    for flag in ("resume", "workers", "scheduler"):
+        if getattr(args, flag) not in (None, False):
+            raise InputError("only for a problem with a [study] section", file=args.problem, field=f"--{flag}")
 
     t0 = time.perf_counter()
     with RunFolder(args.results_dir, study.name, overwrite=args.overwrite) as out:
@@ -120,7 +140,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"rspopt: solve failed: {err}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("rspopt: interrupted; nothing was written", file=sys.stderr)
+        print("rspopt: interrupted; nothing was written, except the finished points of a [study] "
+              "(continue it with --resume)", file=sys.stderr)
         return 130
 
 

@@ -7,6 +7,7 @@ is physically meaningful.
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
@@ -231,7 +232,9 @@ class Recording:
     extra: Mapping[str, object] = field(default_factory=dict)
 
 
+@functools.cache
 def _load_table1() -> dict:
+    # Package data, read once per process: studies build thousands of problems from presets.
     with resources.files("rspopt.presets").joinpath("table1.toml").open("rb") as fh:
         return tomllib.load(fh)
 

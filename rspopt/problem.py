@@ -536,6 +536,10 @@ KINDS: dict[str, Callable[..., Any]] = {
 
 def parse_problem(raw: dict, *, file: str | Path = "<problem>") -> Study:
     """Validate a parsed TOML document and build its study."""
+    if isinstance(raw, dict) and "study" in raw:
+        from .scale import parse_scaled  # scale imports this module, so it is imported here
+
+        return parse_scaled(raw, file=file)
     top = Table(raw, file=file)
     stem = Path(str(file)).stem
     name = top.str("name", stem)
