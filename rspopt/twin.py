@@ -26,7 +26,10 @@ How the truth is made (one way, so that the centre of mass and the plates obey N
    ``r_blade_bottom``, the intact ball of the foot ``l_mtp_sole``) is put on the COP by damped
    least squares on that leg's joints (hip; knee and ankle flexion; the blade joints' flexion,
    i.e. the blade bends, and the prosthetic knee), and the correction fades out over
-   ``blend_s`` before touchdown and after liftoff so that the motion stays smooth.
+   ``blend_s`` before touchdown and after liftoff so that the motion stays smooth. The swing leg
+   is not collision-checked: around the events its foot or blade tip passes up to 15 cm
+   (Sprinter twin; 7 cm Xtreme) below the floor for a few frames. No result here depends on it
+   (the plates see only the stance), but a viewer shows it.
 4. **COM.** :func:`rspopt.kinematics.align_com` shifts the pelvis so that the model's COM is the
    SLIP COM exactly (position, velocity, acceleration); steps 3-4 are repeated ``iterations``
    times because the shift moves the contact point a little. The remaining contact-point slip is
