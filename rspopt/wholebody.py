@@ -533,6 +533,11 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         hip and bending results skip them).
     success : bool
         False if any Ipopt solve (identification, reconstruction) or IK failed.
+
+    Files: ``twin_<recording>.c3d``; ``twins/<recording>.npz`` (IK residual, plate-force ID
+    residual, hip torque and bending per frame, COM, plates, markers); ``marker_error.csv``
+    (per-marker stance mean and maximum per form); ``blades/<name>.npz``; figures
+    ``fig7_hip_torque.png``, ``fig5_blade_bending.png``, ``marker_error.png``, ``ik_residual.png``.
     messages : [str]
     """
     t0 = time.perf_counter()
@@ -566,6 +571,9 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "residual_pct_bw": [float(np.mean(an.residual_pct_bw[stance])),
                                 float(np.max(an.residual_pct_bw[away_from_touchdowns(an.stance_leg)]))],
         }
+        out.write_npz(f"twins/{cfg.recording}.npz", t_s=an.t_s, ik_rms_mm=an.ik_rms_mm, residual_pct_bw=an.residual_pct_bw,
+                      hip_torque_n_m=an.hip_torque_n_m, bending_n_m=an.bending_n_m, stance_leg=an.stance_leg.astype(str),
+                      com_m=trial.com_m, plate_force_n=trial.plate_force_n, markers_m=trial.markers_m)
         if trial.contact_slip_mm > 10:
             summary["messages"].append(f"twin {cfg.recording}: the contact site misses the COP by up to "
                                        f"{trial.contact_slip_mm:.0f} mm (the SLIP's steps are out of the pattern's reach)")
@@ -578,6 +586,12 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "stance_error_mm": [e.mean_mm, e.sd_mm], "per_marker_max_mm": {"min": [lo_n, lo_v], "max": [hi_n, hi_v]},
             "statuses": [s.status for s in fit.solves], "success": fit.success}
         ok &= fit.success
+    if an.fits:
+        columns = {"marker": list(an.fits[next(iter(an.fits))].stance_errors.marker_names)}
+        for form, fit in an.fits.items():
+            columns[f"{form}_mean_mm"] = fit.stance_errors.per_marker_mean_mm
+            columns[f"{form}_max_mm"] = fit.stance_errors.per_marker_max_mm
+        out.write_csv("marker_error.csv", columns)
     if {"paper", "quadratic"} <= set(an.fits):
         summary["quadratic_no_worse"] = bool(an.fits["quadratic"].stance_errors.mean_mm <= an.fits["paper"].stance_errors.mean_mm + 1e-9)
     form = "quadratic" if "quadratic" in an.fits else study.forms[0]
