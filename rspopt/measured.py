@@ -1428,10 +1428,11 @@ def _com_from_table(t: TomlTable) -> ComFromMarkers | ComFromForce | _PendingFor
     if t.has("markers"):
         names = t.strs("markers")
         weights = t.floats("weights", None) if t.has("weights") else None
-        cutoff = t.float("cutoff_hz", 10.0, gt=0)
+        # One default, the dataclass's: pass the cut-off only when the file gives one.
+        cutoff = {"cutoff_hz": t.float("cutoff_hz", gt=0)} if t.has("cutoff_hz") else {}
         t.done()
         try:
-            return ComFromMarkers(names, weights, cutoff)
+            return ComFromMarkers(names, weights, **cutoff)
         except InputError as err:
             raise InputError(err.reason, file=t.file, field=t.path(err.field.split(".")[-1]), value=err.value) from None
     if not t.has("mass_kg"):
