@@ -188,7 +188,14 @@ class CodesignStudy:
     kind: str = "codesign"
 
 
-Study = Union[ForwardStudy, IdentifyStudy, SprintCodesignStudy, CodesignStudy]
+def _parse_wholebody(top: Table, name: str, description: str, subject: Subject, biped: Biped):
+    # Imported here: the whole-body layer loads Pinocchio, which the other kinds do not need.
+    from .wholebody import parse_wholebody
+
+    return parse_wholebody(top, name, description, subject, biped)
+
+
+Study = Union[ForwardStudy, IdentifyStudy, SprintCodesignStudy, CodesignStudy, Any]
 
 
 # --------------------------------------------------------------------------------------------
@@ -530,6 +537,7 @@ KINDS: dict[str, Callable[..., Any]] = {
     "identify": _parse_identify,
     "sprint_codesign": _parse_sprint_codesign,
     "codesign": _parse_codesign,
+    "wholebody": _parse_wholebody,
 }
 """Parser of each problem kind: ``(top, name, description, subject, biped) -> Study``."""
 

@@ -490,8 +490,15 @@ def run_codesign(study: CodesignStudy, out: RunFolder, *, progress: Progress = q
     return summary
 
 
+def run_wholebody(study, out: RunFolder, *, progress: Progress = quiet) -> dict:
+    """The paper's layer C on digital-twin lab data: see :func:`rspopt.wholebody.run_wholebody`."""
+    from .wholebody import run_wholebody as run
+
+    return run(study, out, progress=progress)
+
+
 RUNNERS = {"forward": run_forward, "identify": run_identify, "sprint_codesign": run_sprint_codesign,
-           "codesign": run_codesign}
+           "codesign": run_codesign, "wholebody": run_wholebody}
 
 
 def run_study(study: Study, out: RunFolder, *, progress: Progress = quiet) -> dict:

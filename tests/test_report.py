@@ -222,8 +222,12 @@ def test_a_blade_that_fell_reads_fell_not_a_number(forward_run, tmp_path):
     s["outcome"]["xtreme"] = "fell"
     s["mean_speed_m_per_s"]["xtreme"] = None
     s["paper"]["xtreme"]["relative_difference"] = None
+    for row in s.get("comparison", []):
+        if row["blade"] == "Xtreme":
+            row.update(sprint_time_s=None, outcome="fell", final_speed_m_per_s=None)
     run = _copy_run(forward_run, tmp_path / "fell", sprint_time_s=s["sprint_time_s"], outcome=s["outcome"],
-                    mean_speed_m_per_s=s["mean_speed_m_per_s"], paper=s["paper"], messages=["Xtreme: fell after 9 steps"])
+                    mean_speed_m_per_s=s["mean_speed_m_per_s"], paper=s["paper"], comparison=s.get("comparison"),
+                    messages=["Xtreme: fell after 9 steps"])
     page = rp.build_report(run, formats=("html",)).html.read_text()
     text = _visible_text(page)
     assert not LEAK.search(text)
