@@ -61,6 +61,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
 from concurrent.futures import wait as _wait_futures
 from concurrent.futures.process import BrokenProcessPool
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -93,6 +94,7 @@ __all__ = [
     "expand_points",
     "evaluate_forward",
     "evaluate_sprint_codesign",
+    "evaluate_codesign",
     "gait_outcome",
     "evaluate_points",
     "run_points",
@@ -632,9 +634,26 @@ def evaluate_sprint_codesign(study: Any, *, trajectories: bool = False) -> Point
     return PointOutcome("ok" if ok else "not_converged", objective, figures)
 
 
+def evaluate_codesign(study: Any, *, trajectories: bool = False) -> PointOutcome:
+    """Point evaluator of a steady-running ``codesign`` study: the blade K, D and its periodic
+    stride at least effort (the optimum only: no blade comparison, multi-start or continuation,
+    which belong to the single-problem report). Figures add the effort per metre and the
+    forward simulator's periodicity check of the returned gait."""
+    from .gait.periodic import solve_codesign
+
+    sol = solve_codesign(study.problem)
+    outcome = gait_outcome(sol)
+    if sol.success:
+        extra = {"effort_j_per_m": sol.effort_j_per_m,
+                 "periodicity_error": float(np.max(np.abs(sol.periodicity_error())))}
+        outcome = dataclasses.replace(outcome, figures={**outcome.figures, **extra})
+    return outcome
+
+
 EVALUATORS: Mapping[str, PointEvaluator] = MappingProxyType({
     "forward": evaluate_forward,
     "sprint_codesign": evaluate_sprint_codesign,
+    "codesign": evaluate_codesign,
 })
 """Point evaluator of each problem kind; a kind without one cannot carry a ``[study]``."""
 
