@@ -1039,7 +1039,105 @@ def identify_sections(data: RunData) -> list[Section]:
     ]
 
 
-RENDERERS: dict[str, Renderer] = {"forward": forward_sections, "identify": identify_sections}
+# --------------------------------------------------------------------------------------------
+# Co-design runs
+# --------------------------------------------------------------------------------------------
+
+
+def _rows_by_blade(summary: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
+    return {str(r.get("blade")): r for r in summary.get("comparison") or [] if isinstance(r, Mapping)}
+
+
+def codesign_sections(data: RunData) -> list[Section]:
+    """Sections of a steady-running co-design: which blade to build, why, and how sure."""
+    s = data.summary
+    opt = s.get("optimum") or {}
+    rows = _rows_by_blade(s)
+    bullets = []
+    if opt:
+        bullets.append(f"Build: K {fmt(opt.get('K_n_per_m'), 1, scale=1e-3)} kN/m, D {fmt(opt.get('D_ns_per_m'), 1)} N s/m; "
+                       f"the athlete then injects {fmt(opt.get('effort_j_per_m'), 2)} J/m "
+                       f"({fmt(opt.get('effort_j_per_stride'), 1)} J per stride) at "
+                       f"{fmt(opt.get('speed_m_per_s'), 2)} m/s.")
+        for name, r in rows.items():
+            if name == "optimised blade":
+                continue
+            if r.get("feasible"):
+                e, e0 = _finite(r.get("effort_j_per_m")), _finite(opt.get("effort_j_per_m"))
+                ratio = f" ({fmt(e / e0, 1)} times the optimum's)" if e and e0 else ""
+                bullets.append(f"{name}: {fmt(r.get('effort_j_per_m'), 2)} J/m on the same stride problem{ratio}.")
+            else:
+                bullets.append(f"{name}: no periodic gait meets this problem's constraints "
+                               f"({r.get('violated') or 'infeasible'}), so it cannot run this way.")
+        err = _finite(opt.get("periodicity_error"))
+        if err is not None:
+            bullets.append(f"Checked by the forward simulator: the stride repeats to {fmt(err)} (m, m/s).")
+    ms, idf = s.get("multistart") or {}, s.get("identifiability") or {}
+    if ms:
+        bullets.append(f"Uniqueness: {ms.get('n_converged')}/{ms.get('n_starts')} starts converged, "
+                       f"{'one optimum' if ms.get('unique') else 'SEVERAL optima'} within the bounds.")
+    if idf:
+        eig = idf.get("reduced_hessian_eigenvalues") or []
+        bullets.append(f"Identifiability: reduced Hessian eigenvalues {', '.join(fmt(e) for e in eig) or '-'}"
+                       f"{' (FLAT)' if idf.get('flat') else ''}; active: "
+                       f"{', '.join(list(idf.get('active_bounds') or []) + list(idf.get('active_constraints') or [])) or 'none'}.")
+    st = s.get("stability") or {}
+    if st:
+        mods = [math.hypot(*z) for z in st.get("multipliers") or []]
+        bullets.append(f"Stability of the stride with the touchdown control held: multipliers "
+                       f"{', '.join(fmt(m, 4) for m in mods)}: {'stable' if st.get('stable') else 'unstable'}.")
+    sections = [Section("Findings", (Bullets(tuple(bullets)),))]
+    table = comparison_table(list(rows.values()), caption="Blades on the same stride problem")
+    if table is not None:
+        sections.append(Section("Blades compared", (table,)))
+    figs = [Figure(f, c) for f, c in (
+        ("effort_over_stiffness.png", "Effort of the periodic stride with the blade K fixed; the optimum and the blades."),
+        ("stride_com.png", "COM over one periodic stride, re-run by the forward simulator."),
+        ("continuation.png", "The optimum traced over the continuation parameter (warm-started)."),
+    ) if data.has_figure(f)]
+    if figs:
+        sections.append(Section("Figures", tuple(figs)))
+    sens = s.get("sensitivity")
+    if isinstance(sens, Mapping) and sens:
+        sections.append(Section("Sensitivity of the optimum", (_value_table("d(objective, K*, D*) / d(parameter)", sens),)))
+    return sections + generic_sections(data, skip=("comparison", "optimum", "sensitivity", "stability",
+                                                   "multistart", "identifiability"))
+
+
+def sprint_codesign_sections(data: RunData) -> list[Section]:
+    """Sections of a 100 m co-design: the fastest blade within the limits, against the measured ones."""
+    s = data.summary
+    opt = s.get("optimum") or {}
+    rows = _rows_by_blade(s)
+    bullets = []
+    if opt:
+        bullets.append(f"Fastest blade within the limits: K {fmt(opt.get('K_n_per_m'), 1, scale=1e-3)} kN/m, "
+                       f"D {fmt(opt.get('D_ns_per_m'), 1)} N s/m, {fmt(opt.get('sprint_time_s'), 3)} s over 100 m "
+                       f"(forward simulator: {fmt(opt.get('simulated_sprint_time_s'), 3)} s); binding: "
+                       f"{', '.join(opt.get('active_design') or []) or 'nothing (interior)'}.")
+    for name, r in rows.items():
+        if name == "optimised blade":
+            continue
+        verdict = "meets the limits" if r.get("feasible") else "breaks them: " + "; ".join(r.get("violations") or [])
+        bullets.append(f"{name}: {fmt(r.get('sprint_time_s'), 3)} s, {verdict}.")
+    sections = [Section("Findings", (Bullets(tuple(bullets)),))]
+    table = comparison_table(list(rows.values()), caption="Blades on the same objective and limits (forward simulator)")
+    if table is not None:
+        sections.append(Section("Blades compared", (table,)))
+    figs = [Figure(f, c) for f, c in (
+        ("design_map.png", "100 m time over the design box (forward simulator); dots break a limit, crosses fell."),
+        ("com_paths.png", "COM paths of the optimised and the measured blades."),
+    ) if data.has_figure(f)]
+    if figs:
+        sections.append(Section("Figures", tuple(figs)))
+    sens = s.get("sensitivity")
+    if isinstance(sens, Mapping) and sens:
+        sections.append(Section("Sensitivity of the optimum", (_value_table("d(T*, K*, D*) / d(parameter)", sens),)))
+    return sections + generic_sections(data, skip=("comparison", "optimum", "sensitivity"))
+
+
+RENDERERS: dict[str, Renderer] = {"forward": forward_sections, "identify": identify_sections,
+                                  "codesign": codesign_sections, "sprint_codesign": sprint_codesign_sections}
 """Section renderers by ``summary["kind"]``; kinds not listed use :func:`generic_sections`."""
 
 

@@ -321,7 +321,9 @@ def _gait_row(label: str, sol) -> dict:
     ok = sol.success
     pros = sol.legs.get("prosthetic") if ok else None
     return {
-        "blade": label, "K_n_per_m": sol.K, "D_ns_per_m": sol.D, "feasible": ok, "status": sol.status,
+        # A measured blade without a periodic gait is a finding, not a failed run: its Ipopt
+        # verdict goes under "gait_search", not "status", which reports read as the run's own.
+        "blade": label, "K_n_per_m": sol.K, "D_ns_per_m": sol.D, "feasible": ok, "gait_search": sol.status,
         "violated": None if ok else (sol.worst_family or sol.status),
         "objective": sol.objective if ok else None,
         "effort_j_per_m": sol.effort_j_per_m if ok else None,
