@@ -43,6 +43,11 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("run_dir", type=Path)
     e.add_argument("--no-gif", action="store_true", help="skip the animations")
     e.add_argument("--debug", action="store_true", help="show tracebacks")
+    g = sub.add_parser("regenerate", help="solve every problem file of a folder again into results/ (the committed reports)")
+    g.add_argument("--problems", type=Path, default=Path("problems"), help="folder of problem files (default: problems)")
+    g.add_argument("--results-dir", type=Path, default=Path("results"), help="parent of run folders (default: results)")
+    g.add_argument("--quiet", action="store_true", help="no progress lines")
+    g.add_argument("--debug", action="store_true", help="show tracebacks")
     c = sub.add_parser("check", help="validate a problem file without solving")
     c.add_argument("problem", type=Path)
     c.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -57,9 +62,10 @@ def _solve(args: argparse.Namespace) -> int:
 
     study = load_problem(args.problem)
 
-    def progress(line: str) -> None:
+    def show(line: str) -> None:
         print(f"[rspopt] {line}", file=sys.stderr, flush=True)
 
+    progress = quiet if args.quiet else show
     from .scale import ScaledProblem, solve_study
 
     if isinstance(study, ScaledProblem):
@@ -67,7 +73,9 @@ def _solve(args: argparse.Namespace) -> int:
             raise InputError("must be >= 1", field="--workers", value=args.workers)
         summary, final = solve_study(study, results_dir=args.results_dir, overwrite=args.overwrite,
                                      resume=args.resume, workers=args.workers, scheduler=args.scheduler,
-                                     progress=(lambda p: None) if args.quiet else (lambda p: progress(str(p))))
+                                     progress=lambda p: progress(str(p)))
+        if not args.no_report:
+            build_report(final)  # after the final rename: the study's folder is published whole
         print(f"{'ok' if summary['success'] else 'FAILED'}: {study.name} -> {final}")
         print("  points: " + json.dumps(summary["counts"], sort_keys=True))
         for line in summary["messages"]:
@@ -81,7 +89,7 @@ def _solve(args: argparse.Namespace) -> int:
     with RunFolder(args.results_dir, study.name, overwrite=args.overwrite) as out:
         progress(f"{study.kind} study '{study.name}' -> {out.final}")
         out.write_toml("problem.toml", study.resolved)
-        summary = run_study(study, out, progress=quiet if args.quiet else progress)
+        summary = run_study(study, out, progress=progress)
         summary["wall_time_s"] = time.perf_counter() - t0
         out.write_json("summary.json", summary)
         if not args.no_report:
@@ -116,6 +124,19 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _regenerate(args: argparse.Namespace) -> int:
+    files = sorted(args.problems.glob("*.toml"))
+    if not files:
+        raise InputError("no problem files (*.toml) here", file=args.problems)
+    worst = 0
+    for path in files:
+        print(f"== {path}", flush=True)
+        ns = argparse.Namespace(problem=path, results_dir=args.results_dir, overwrite=True, quiet=args.quiet,
+                                no_report=False, resume=False, workers=None, scheduler=None, debug=args.debug)
+        worst = max(worst, _solve(ns))
+    return worst
+
+
 def _check(args: argparse.Namespace) -> int:
     from .problem import load_problem
 
@@ -128,7 +149,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rspopt`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
-        return {"solve": _solve, "check": _check, "report": _report, "export": _export}[args.command](args)
+        commands = {"solve": _solve, "check": _check, "report": _report, "export": _export, "regenerate": _regenerate}
+        return commands[args.command](args)
     except InputError as err:
         if args.debug:
             raise
