@@ -1048,6 +1048,18 @@ def _rows_by_blade(summary: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
     return {str(r.get("blade")): r for r in summary.get("comparison") or [] if isinstance(r, Mapping)}
 
 
+def _figures_and_sensitivity(data: RunData, figures: Sequence[tuple[str, str]], sensitivity_title: str) -> list[Section]:
+    """The "Figures" section (those present) and the optimum's sensitivity table, if any."""
+    out = []
+    figs = [Figure(f, c) for f, c in figures if data.has_figure(f)]
+    if figs:
+        out.append(Section("Figures", tuple(figs)))
+    sens = data.summary.get("sensitivity")
+    if isinstance(sens, Mapping) and sens:
+        out.append(Section("Sensitivity of the optimum", (_value_table(sensitivity_title, sens),)))
+    return out
+
+
 def codesign_sections(data: RunData) -> list[Section]:
     """Sections of a steady-running co-design: which blade to build, why, and how sure."""
     s = data.summary
@@ -1090,16 +1102,11 @@ def codesign_sections(data: RunData) -> list[Section]:
     table = comparison_table(list(rows.values()), caption="Blades on the same stride problem")
     if table is not None:
         sections.append(Section("Blades compared", (table,)))
-    figs = [Figure(f, c) for f, c in (
+    sections += _figures_and_sensitivity(data, (
         ("effort_over_stiffness.png", "Effort of the periodic stride with the blade K fixed; the optimum and the blades."),
         ("stride_com.png", "COM over one periodic stride, re-run by the forward simulator."),
         ("continuation.png", "The optimum traced over the continuation parameter (warm-started)."),
-    ) if data.has_figure(f)]
-    if figs:
-        sections.append(Section("Figures", tuple(figs)))
-    sens = s.get("sensitivity")
-    if isinstance(sens, Mapping) and sens:
-        sections.append(Section("Sensitivity of the optimum", (_value_table("d(objective, K*, D*) / d(parameter)", sens),)))
+    ), "d(objective, K*, D*) / d(parameter)")
     return sections + generic_sections(data, skip=("comparison", "optimum", "sensitivity", "stability",
                                                    "multistart", "identifiability"))
 
@@ -1124,15 +1131,10 @@ def sprint_codesign_sections(data: RunData) -> list[Section]:
     table = comparison_table(list(rows.values()), caption="Blades on the same objective and limits (forward simulator)")
     if table is not None:
         sections.append(Section("Blades compared", (table,)))
-    figs = [Figure(f, c) for f, c in (
+    sections += _figures_and_sensitivity(data, (
         ("design_map.png", "100 m time over the design box (forward simulator); dots break a limit, crosses fell."),
         ("com_paths.png", "COM paths of the optimised and the measured blades."),
-    ) if data.has_figure(f)]
-    if figs:
-        sections.append(Section("Figures", tuple(figs)))
-    sens = s.get("sensitivity")
-    if isinstance(sens, Mapping) and sens:
-        sections.append(Section("Sensitivity of the optimum", (_value_table("d(T*, K*, D*) / d(parameter)", sens),)))
+    ), "d(T*, K*, D*) / d(parameter)")
     return sections + generic_sections(data, skip=("comparison", "optimum", "sensitivity"))
 
 
