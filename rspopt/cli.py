@@ -140,8 +140,13 @@ def _regenerate(args: argparse.Namespace) -> int:
 def _check(args: argparse.Namespace) -> int:
     from .problem import load_problem
 
+    from .scale import ScaledProblem, expand_points
+
     study = load_problem(args.problem)
-    print(f"ok: {args.problem} is a valid {study.kind} problem named '{study.name}'")
+    what = f"{study.kind} problem"
+    if isinstance(study, ScaledProblem):
+        what = f"{study.kind} study of {len(expand_points(study.spec))} points"
+    print(f"ok: {args.problem} is a valid {what} named '{study.name}'")
     return 0
 
 
