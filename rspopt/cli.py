@@ -31,6 +31,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--overwrite", action="store_true", help="replace an existing run folder once the new one is complete")
     s.add_argument("--debug", action="store_true", help="show tracebacks")
     s.add_argument("--quiet", action="store_true", help="no progress lines")
+    s.add_argument("--verbose", action="store_true", help="also print Ipopt's iteration log of every solve")
     s.add_argument("--resume", action="store_true", help="continue an interrupted [study] (results/.partial-<name>/)")
     s.add_argument("--workers", type=int, default=None, help="local worker processes of a [study] (default: all cores)")
     s.add_argument("--scheduler", default=None, help="Dask scheduler address of a [study] (tcp://host:port)")
@@ -92,6 +93,9 @@ def _solve(args: argparse.Namespace) -> int:
         summary = run_study(study, out, progress=progress)
         summary["wall_time_s"] = time.perf_counter() - t0
         out.write_json("summary.json", summary)
+        log = out.dir / "ipopt.log"
+        if args.verbose and log.is_file():
+            print(log.read_text(), file=sys.stderr, end="")
         if not args.no_report:
             # Built inside the staged folder so that the report lands atomically with the run.
             build_report(out.dir)
@@ -131,7 +135,7 @@ def _regenerate(args: argparse.Namespace) -> int:
     worst = 0
     for path in files:
         print(f"== {path}", flush=True)
-        ns = argparse.Namespace(problem=path, results_dir=args.results_dir, overwrite=True, quiet=args.quiet,
+        ns = argparse.Namespace(problem=path, results_dir=args.results_dir, overwrite=True, quiet=args.quiet, verbose=False,
                                 no_report=False, resume=False, workers=None, scheduler=None, debug=args.debug)
         worst = max(worst, _solve(ns))
     return worst

@@ -27,14 +27,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Iterable, Sequence
 
 import casadi as ca
 import numpy as np
 
 from .errors import InputError, SolverFailure
-from .ipopt import converged
+from .ipopt import converged, iteration_log
 from .params import LegParams
 from .stance import Stance
 
@@ -169,6 +169,7 @@ class LegFit:
     solve_time_s: float
     constraint_violation: float
     sources: tuple[str, ...]
+    ipopt_log: str = field(default="", repr=False, compare=False)
 
     def require_success(self) -> "LegFit":
         """Return ``self`` if Ipopt converged, else raise :class:`SolverFailure`."""
@@ -199,6 +200,8 @@ class LegFit:
         """Plain mapping of every field (tuples as lists, bounds as a table) for results files."""
         out: dict[str, object] = {}
         for f in fields(self):
+            if f.name == "ipopt_log":
+                continue  # a run folder keeps it in ipopt.log, not in summary.json
             v = getattr(self, f.name)
             if isinstance(v, IdentifyBounds):
                 v = {g.name: list(getattr(v, g.name)) for g in fields(v)}
@@ -387,6 +390,7 @@ def _solve_nlp(data: _LegData, bounds: IdentifyBounds, max_iter: int) -> dict[st
         "iterations": int(stats["iter_count"]),
         "solve_time_s": wall,
         "constraint_violation": float(inf_pr[-1]) if len(inf_pr) else 0.0,
+        "ipopt_log": iteration_log(stats, title="Eq. 1 identification"),
     }
 
 
@@ -509,6 +513,7 @@ def identify_leg(
         solve_time_s=nlp["solve_time_s"],
         constraint_violation=nlp["constraint_violation"],
         sources=tuple(s.source for s in stances),
+        ipopt_log=nlp["ipopt_log"],
     )
 
 

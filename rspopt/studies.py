@@ -205,6 +205,8 @@ def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = q
         out.write_npz(f"stances/{leg}.npz", **{
             f"{i}_{name}": getattr(s, name) for i, s in enumerate(mine)
             for name in ("t_s", "length_m", "length_rate_m_per_s", "force_n", "com_m", "cop_m", "grf_n")})
+    out.write_text("ipopt.log", "".join(f.ipopt_log.replace("== Eq. 1", f"== {leg} leg: Eq. 1", 1)
+                                        for leg, f in fits.items()))
     summary["paper_force_error_pct"] = list(table1()["sprinter_1e90"].paper_force_error_pct)
     summary["success"] = all(f.success for f in fits.values())
     return summary
@@ -259,6 +261,7 @@ def run_sprint_codesign(study: SprintCodesignStudy, out: RunFolder, *, progress:
     prob = study.problem
     progress("solving the 100 m co-design NLP (Ipopt)")
     sol = solve_sprint_codesign(prob, settings=study.settings)
+    out.write_text("ipopt.log", sol.ipopt_log)
     summary: dict = {"messages": [], "comparison": []}
     summary["solver"] = {"status": sol.status, "success": sol.success, "iterations": sol.iterations,
                          "constraint_violation": sol.constraint_violation, "solve_time_s": sol.solve_time_s,
@@ -378,6 +381,10 @@ def run_codesign(study: CodesignStudy, out: RunFolder, *, progress: Progress = q
     progress(f"solving the co-design, the measured blades and a {study.n_starts}-start uniqueness check")
     res = codesign_study(prob, n_starts=study.n_starts, blades=blades, transcription=tr)
     sol = res.optimum
+    logs = [("co-design optimum", sol)] + [(f"blade {n}, K and D fixed", s) for n, s in res.comparison.blades.items()]
+    if res.multistart is not None:
+        logs += [(f"multi-start {i + 1}", s) for i, s in enumerate(res.multistart.solutions)]
+    out.write_text("ipopt.log", "".join(f"## {label}\n{s.ipopt_log}\n" for label, s in logs))
     summary: dict = {"messages": []}
     summary["solver"] = {"status": sol.status, "success": sol.success, "iterations": sol.iterations,
                          "constraint_violation": sol.constraint_violation, "solve_time_s": sol.solve_time_s,

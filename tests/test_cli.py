@@ -103,3 +103,15 @@ def test_console_command_exits_2_without_traceback(tmp_path):
     proc = subprocess.run([exe, "solve", str(problem), "--results-dir", str(tmp_path / "r"), "--debug"],
                           capture_output=True, text=True)
     assert proc.returncode != 0 and "Traceback" in proc.stderr
+
+
+def test_verbose_prints_ipopt_log_and_the_run_folder_keeps_it(tmp_path, capsys):
+    problem = REPO / "problems" / "paper_identify.toml"
+    text = problem.read_text().replace("bootstrap = 200", "bootstrap = 0")
+    p = tmp_path / "paper_identify.toml"
+    p.write_text(text)
+    assert main(["solve", str(p), "--results-dir", str(tmp_path / "r"), "--verbose", "--no-report"]) == 0
+    err = capsys.readouterr().err
+    assert "iter       objective" in err and "return status: Solve_Succeeded" in err
+    log = (tmp_path / "r" / "paper_identify" / "ipopt.log").read_text()
+    assert log.count("return status: Solve_Succeeded") == 2  # one Eq. 1 fit per leg

@@ -118,6 +118,8 @@ class GaitSolution:
         COM apex height of each flight, m (which periodic gait this is).
     x, lam_g, lam_x:
         Raw primal and dual values, for warm starts.
+    ipopt_log:
+        Ipopt's iteration table of the solve (:func:`rspopt.ipopt.iteration_log`).
     """
 
     success: bool
@@ -142,6 +144,7 @@ class GaitSolution:
     x: np.ndarray = field(repr=False)
     lam_g: np.ndarray = field(repr=False)
     lam_x: np.ndarray = field(repr=False)
+    ipopt_log: str = field(default="", repr=False, compare=False)
 
     @property
     def K(self) -> float:

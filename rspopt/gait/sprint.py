@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import InputError, SolverFailure
-from ..ipopt import converged
+from ..ipopt import converged, iteration_log
 from ..params import GRAVITY_M_PER_S2, Biped
 from ..simulate import InitialState, SimulationSettings, SprintResult, simulate_sprint, sprint_time_grid
 from ..dynamics import stance_rhs_function
@@ -397,6 +397,7 @@ class SprintSolution:
     nlp: SprintNLP | None = field(default=None, repr=False, compare=False)
     schedule_hops: int = 0
     hop_history: tuple[tuple[float, float, float], ...] = ()
+    ipopt_log: str = field(default="", repr=False, compare=False)
 
     def require_success(self) -> "SprintSolution":
         """Return ``self`` if the solve succeeded, else raise :class:`SolverFailure`."""
@@ -827,6 +828,7 @@ def _solution(problem, nlp, out, stats, solve_time, build_time, sim_settings, lb
         if sim.finished:
             sim_schedule = SprintSchedule.from_simulation(sim)
     return SprintSolution(
+        ipopt_log=iteration_log(stats, title="100 m sprint co-design"),
         success=bool(success),
         status=status,
         iterations=int(stats.get("iter_count", -1)),

@@ -39,6 +39,7 @@ import numpy as np
 
 from ..dynamics import stance_rhs_function
 from ..errors import InputError
+from ..ipopt import converged, iteration_log
 from ..params import Biped, LegParams
 from ..simulate import InitialState, SimulationSettings, simulate_sprint
 from .integrators import ballistic, stance_interval
@@ -48,7 +49,6 @@ from .solution import GaitSolution, LegSummary, PhaseTrajectory
 
 __all__ = ["TranscriptionSettings", "GaitTranscription"]
 
-_SUCCESS = ("Solve_Succeeded",)
 # Scales of the decision variables (physical = scale * raw), so that Ipopt sees O(1) numbers.
 _SCALE = {"K": 1e4, "D": 10.0}
 
@@ -510,7 +510,7 @@ class GaitTranscription:
         violation = max(by_family.values())
         status = str(stats.get("return_status", "unknown"))
         tol = 10 * self.settings.tolerance
-        ok = status in _SUCCESS and violation <= max(tol, 1e-7)
+        ok = converged(status) and violation <= max(tol, 1e-7)
 
         def get(name: str) -> np.ndarray:
             return z[X.slices[name]] * X.scales[name]
@@ -559,7 +559,7 @@ class GaitTranscription:
         if ok:
             message = (f"converged: speed {stride_len / stride_time:.4f} m/s, apex "
                        + ", ".join(f"{a:.4f}" for a in apexes) + " m")
-        elif status in _SUCCESS:
+        elif converged(status):
             message = f"Ipopt converged but constraint family '{worst[0]}' is violated by {worst[1]:.3g}"
         else:
             message = (f"no solution ({status}); most violated constraint family: '{worst[0]}' "
@@ -571,7 +571,7 @@ class GaitTranscription:
             speed_m_per_s=stride_len / stride_time, stride_time_s=stride_time, stride_length_m=stride_len,
             effort_j=float(effort[0]), effort_j_per_m=float(effort_pm[0]), step_time_asymmetry=float(asym[0]),
             apex_heights_m=tuple(apexes), tolerance=max(tol, 1e-7), x=z, lam_g=np.array(out["lam_g"]).ravel(),
-            lam_x=np.array(out["lam_x"]).ravel())
+            lam_x=np.array(out["lam_x"]).ravel(), ipopt_log=iteration_log(stats, title=message))
 
     # ------------------------------------------------------------------ for stability and sensitivity
     def variable_slices(self) -> Mapping[str, slice]:
