@@ -19,6 +19,7 @@ __all__ = [
     "parameter_trend",
     "force_fit",
     "line_with_marks",
+    "com_replay",
 ]
 
 
@@ -162,4 +163,23 @@ def line_with_marks(
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
+    return fig
+
+
+def com_replay(stances: Sequence, simulated: Sequence[np.ndarray], *, title: str = "COM over stance"):
+    """Measured COM of each stance against the model re-run from its touchdown (the paper's Fig. 4)."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for i, (s, sim) in enumerate(zip(stances, simulated)):
+        color = plt.cm.viridis(i / max(1, len(stances) - 1))
+        x0 = s.cop_m[0, 0]
+        a1.plot(s.com_m[:, 0] - x0, s.com_m[:, 1], "-", color=color, lw=1.2, alpha=0.7)
+        a1.plot(sim[:, 0] - x0, sim[:, 1], "--", color=color, lw=1.0)
+        a2.plot(s.t_s - s.t_s[0], 1e3 * np.hypot(*(sim - s.com_m).T), color=color, lw=1.0)
+    a1.set_xlabel("COM x from the foot (m)")
+    a1.set_ylabel("COM height (m)")
+    a1.set_title("solid: measured, dashed: identified SLIP", fontsize=9)
+    a2.set_xlabel("time from touchdown (s)")
+    a2.set_ylabel("COM error (mm)")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
     return fig

@@ -167,6 +167,10 @@ def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = q
         Synthetic data only: (identified - true) / |true|.
     paper_force_error_pct : [mean, SD]
         What the paper reports for the Sprinter 1E90 recording, for comparison.
+    legs.<leg>.com_error_mm_mean, com_error_mm_sd
+        The identified SLIP re-run over each measured stance from its measured touchdown state:
+        distance to the measured COM over the stance samples, mm (the paper's Fig. 4 check,
+        19.4 +/- 5.08 mm for the Sprinter recording).
     data : {"source": "synthetic" | path, "n_stances": {leg: n}}
     """
     truth_of = {}
@@ -198,6 +202,17 @@ def run_identify(study: IdentifyStudy, out: RunFolder, *, progress: Progress = q
             summary["messages"].append(f"{leg} leg: Ipopt did not converge ({fit.status})")
         mine = [s for s in stances if s.leg == leg]
         summary["data"]["n_stances"][leg] = len(mine)
+        # The paper's step B check (Fig. 4): the identified SLIP re-run over each measured stance.
+        leg_model = type("Leg", (), {"L0": fit.L0, "K": fit.K, "D": fit.D})
+        mass = study.biped.mass_kg if study.biped is not None else study.subject.mass_kg
+        replays = [_stance_replay(st_, leg_model, mass) for st_ in mine]
+        err_mm = np.concatenate([1e3 * np.hypot(*(r - st_.com_m).T) for r, st_ in zip(replays, mine)])
+        summary["legs"][leg]["com_error_mm_mean"] = float(np.mean(err_mm))
+        summary["legs"][leg]["com_error_mm_sd"] = float(np.std(err_mm, ddof=1))
+        out.save_figure(plots.com_replay(mine, replays, title=f"COM over stance, {leg} leg: measured vs the identified SLIP "
+                                                               f"({np.mean(err_mm):.1f} +/- {np.std(err_mm, ddof=1):.1f} mm; "
+                                                               f"paper 19.4 +/- 5.08 mm)"),
+                        f"fig4_com_{leg}.png")
         out.save_figure(plots.force_fit(mine, fit.L0, fit.K, fit.D,
                                         title=f"Eq. 1 fit, {leg} leg: K {fit.K / 1e3:.2f} kN/m, D {fit.D:.1f} N s/m, "
                                               f"L0 {fit.L0:.3f} m"),
@@ -504,6 +519,30 @@ def run_wholebody(study, out: RunFolder, *, progress: Progress = quiet) -> dict:
     from .wholebody import run_wholebody as run
 
     return run(study, out, progress=progress)
+
+
+def _stance_replay(stance, leg, mass_kg: float) -> np.ndarray:
+    """The identified SLIP re-run over one measured stance from its measured touchdown state.
+
+    Position and velocity at touchdown come from the measured COM (velocity by a one-sided
+    difference over the first samples), the foot from the measured COP; the stance equations
+    are :func:`rspopt.dynamics.stance_terms`. Returns the simulated COM at the stance's samples.
+    """
+    from scipy.integrate import solve_ivp
+
+    from . import dynamics
+    from .params import GRAVITY_M_PER_S2 as g
+
+    t = stance.t_s - stance.t_s[0]
+    v0 = np.gradient(stance.com_m[:5], stance.t_s[:5], axis=0, edge_order=2)[0]
+    cop = float(np.mean(stance.cop_m[:, 0]))
+
+    def rhs(_, s):
+        _, _, _, ax, ay = dynamics.stance_terms(s[0], s[1], s[2], s[3], cop, leg.L0, leg.K, leg.D, mass_kg, g)
+        return [s[2], s[3], ax, ay]
+
+    sol = solve_ivp(rhs, (0.0, t[-1]), [*stance.com_m[0], *v0], t_eval=t, rtol=1e-10, atol=1e-12)
+    return sol.y[:2].T
 
 
 RUNNERS = {"forward": run_forward, "identify": run_identify, "sprint_codesign": run_sprint_codesign,

@@ -28,6 +28,9 @@ def test_paper_identify_recovers_table1_like_legs(tmp_path):
         assert abs(fit["L0"] - s["truth"][leg]["L0"]) < 0.03
         assert fit["K_ci"][0] < fit["K"] < fit["K_ci"][1]
         assert 0 < fit["force_error_pct_mean"] < 10 and math.isfinite(fit["force_error_pct_sd"])
+        # The identified SLIP re-run from each measured touchdown follows the measured COM.
+        assert 0 < fit["com_error_mm_mean"] < 10
+    assert (tmp_path / "paper_identify" / "fig4_com_prosthetic.png").is_file()
     assert (tmp_path / "paper_identify" / "force_fit_prosthetic.png").is_file()
 
 
