@@ -40,6 +40,7 @@ __all__ = [
     "MarkerKinematics",
     "body_trajectory",
     "differentiate_motion",
+    "differentiate_samples",
     "solve_ik",
     "synthetic_motion",
 ]
@@ -383,6 +384,45 @@ def _second_difference(x: np.ndarray, dt_s: float) -> np.ndarray:
     return out
 
 
+def differentiate_samples(
+    x: np.ndarray,
+    dt_s: float,
+    *,
+    cutoff_hz: float | None = 15.0,
+    order: int = 4,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The filter and stencils of :func:`differentiate_motion`, applied to plain samples.
+
+    Zero-lag Butterworth low-pass (``order`` overall; none when ``cutoff_hz`` is ``None``),
+    then second-order central differences along axis 0. Any signal processed by this function
+    is treated exactly like the coordinates of a motion: for example the double integral of a
+    force-plate signal, so that the force and the kinematic acceleration see the same filter
+    and the same differencing window (the central second difference of a position is the
+    triangle-weighted mean of its acceleration over one sample either side).
+
+    Parameters
+    ----------
+    x:
+        ``(n, ...)`` samples at a fixed rate (n >= 4).
+    dt_s:
+        Sample interval, s.
+    cutoff_hz, order:
+        As in :func:`differentiate_motion`.
+
+    Returns
+    -------
+    filtered, first, second:
+        The filtered samples and their first and second time derivatives.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim < 1 or len(x) < 4:
+        raise InputError("needs at least 4 samples", field="x", value=x.shape)
+    if not dt_s > 0:
+        raise InputError("must be > 0 s", field="dt_s", value=dt_s)
+    xf = _lowpass(x, dt_s, cutoff_hz, order)
+    return xf, np.gradient(xf, dt_s, axis=0, edge_order=2), _second_difference(xf, dt_s)
+
+
 def differentiate_motion(
     human: HumanModel,
     q: np.ndarray,
@@ -426,9 +466,7 @@ def differentiate_motion(
     rots = np.array([pin.Quaternion(qq[3:7]).normalized().matrix() for qq in q])
     ref = rots[n // 2]
     chart = np.column_stack([q[:, :3], np.array([pin.log3(ref.T @ r) for r in rots]), q[:, 7:]])
-    x = _lowpass(chart, dt_s, cutoff_hz, order)
-    xd = np.gradient(x, dt_s, axis=0, edge_order=2)
-    xdd = _second_difference(x, dt_s)
+    x, xd, xdd = differentiate_samples(chart, dt_s, cutoff_hz=cutoff_hz, order=order)
     q_out = np.empty_like(q)
     v = np.empty((n, model.nv))
     a = np.empty((n, model.nv))

@@ -437,7 +437,7 @@ class PaperPhaseMap:
     def outside(self, inputs: SlipInputs, mask: np.ndarray) -> np.ndarray:
         """``(n_mask,)`` True where COM - COP lies outside the range seen in training."""
         dvec = (inputs.com_m - inputs.cop_m)[mask]
-        return np.any((dvec < self.lower) | (dvec > self.upper), axis=1)
+        return _beyond(dvec, self.lower, self.upper)
 
 
 @dataclass(frozen=True)
@@ -479,7 +479,17 @@ class QuadraticPhaseMap:
     def outside(self, inputs: SlipInputs, mask: np.ndarray) -> np.ndarray:
         """``(n_mask,)`` True where a feature lies outside the training range (and is clipped)."""
         z = inputs.features(self.features)[mask]
-        return np.any((z < self.lower) | (z > self.upper), axis=1)
+        return _beyond(z, self.lower, self.upper)
+
+
+def _beyond(z: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``(n,)`` True where a row of ``z`` lies outside ``[lower, upper]`` by more than rounding.
+
+    A feature that is constant in training (range of zero width) is computed again for new data
+    by other floating-point operations; a difference of a few ulps is not "outside".
+    """
+    tol = 1e-12 * np.maximum(1.0, np.maximum(np.abs(lower), np.abs(upper)))
+    return np.any((z < lower - tol) | (z > upper + tol), axis=1)
 
 
 def _quadratic_basis(s: np.ndarray) -> np.ndarray:

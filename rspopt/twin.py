@@ -26,7 +26,9 @@ How the truth is made (one way, so that the centre of mass and the plates obey N
    ``r_blade_bottom``, the intact ball of the foot ``l_mtp_sole``) is put on the COP by damped
    least squares on that leg's joints (hip; knee and ankle flexion; the blade joints' flexion,
    i.e. the blade bends, and the prosthetic knee), and the correction fades out over
-   ``blend_s`` before touchdown and after liftoff so that the motion stays smooth. The swing leg
+   ``blend_s`` (80 ms) before touchdown and after liftoff so that the motion stays smooth (with
+   40 ms the fade's joint accelerations were fast enough that 200 Hz differences of the
+   noise-free markers missed the COM acceleration by up to 14 % of body weight in flight). The swing leg
    is not collision-checked: around the events its foot or blade tip passes up to 15 cm
    (Sprinter twin; 7 cm Xtreme) below the floor for a few frames. No result here depends on it
    (the plates see only the stance), but a viewer shows it.
@@ -193,6 +195,10 @@ class TwinSettings:
         Time over which the contact correction fades in before touchdown and out after liftoff, s.
     iterations:
         Contact-correction / COM-alignment rounds.
+    blade_K_scale:
+        Factor on the recording's blade (prosthetic) stiffness K (1: the recording's blade).
+        Twins of one recording at several stiffnesses give a reconstruction map training data
+        that cover the SLIP states of the blades it is applied to.
     """
 
     recording: str = "sprinter_1e90"
@@ -207,8 +213,9 @@ class TwinSettings:
     seed: int = 0
     plate_length_m: float = 0.9
     plate_width_m: float = 0.6
-    blend_s: float = 0.04
+    blend_s: float = 0.08
     iterations: int = 3
+    blade_K_scale: float = 1.0
 
     def __post_init__(self) -> None:
         if self.recording not in table1():
@@ -234,6 +241,16 @@ class TwinSettings:
                              field="twin.force_rate_hz", value=self.force_rate_hz)
         if not (isinstance(self.iterations, int) and 1 <= self.iterations <= 10):
             raise InputError("must be an integer in [1, 10]", field="twin.iterations", value=self.iterations)
+        if not (isinstance(self.blade_K_scale, (int, float)) and math.isfinite(self.blade_K_scale)
+                and 0.2 <= self.blade_K_scale <= 5.0):
+            raise InputError("must be a number in [0.2, 5]", field="twin.blade_K_scale", value=self.blade_K_scale)
+
+    @property
+    def name(self) -> str:
+        """The trial's name: the recording, with ``_K<percent>`` when the blade's K is scaled."""
+        if abs(self.blade_K_scale - 1.0) < 1e-12:
+            return self.recording
+        return f"{self.recording}_K{100 * self.blade_K_scale:g}"
 
     @property
     def speed(self) -> float:
@@ -356,13 +373,15 @@ class TwinTrial:
 
 
 def twin_biped(settings: TwinSettings, mass_kg: float) -> Biped:
-    """The SLIP truth of a twin: Table 1 legs of the recording, touchdown rule per ``settings.touchdown``."""
+    """The SLIP truth of a twin: Table 1 legs of the recording (blade K times
+    ``settings.blade_K_scale``), touchdown rule per ``settings.touchdown``."""
     rec = table1()[settings.recording]
+    pros = replace(rec.prosthetic, K=rec.prosthetic.K * settings.blade_K_scale)
     if settings.touchdown == "table1" or (settings.touchdown == "auto" and settings.recording not in STEADY_TOUCHDOWN):
-        return Biped(mass_kg, rec.prosthetic, rec.intact)
+        return Biped(mass_kg, pros, rec.intact)
     rule = STEADY_TOUCHDOWN[settings.recording]
     legs = []
-    for name, leg in (("prosthetic", rec.prosthetic), ("intact", rec.intact)):
+    for name, leg in (("prosthetic", pros), ("intact", rec.intact)):
         theta0, pre = rule[name]
         legs.append(replace(leg, H0=(leg.L0 - pre) * math.sin(theta0), theta0=theta0))
     return Biped(mass_kg, *legs)

@@ -59,6 +59,8 @@ __all__ = [
     "SimBlade",
     "WholeBodyStudy",
     "analyse_trial",
+    "sagittal_inputs",
+    "plate_wrenches",
     "simulate_blade",
     "stance_profile",
     "away_from_touchdowns",
@@ -105,6 +107,10 @@ class TrialAnalysis:
         Blade bending moment per frame and blade joint, N m.
     stance_leg:
         Stance leg per frame (``""`` in flight).
+    residual_sampled_pct_bw:
+        The floating-base residual with the plates sampled at the frame times instead of
+        processed like the kinematics (:func:`plate_wrenches`), % body weight: what a force
+        step within a frame interval does to the usual comparison.
     """
 
     source: Path
@@ -119,6 +125,7 @@ class TrialAnalysis:
     hip_torque_n_m: np.ndarray
     bending_n_m: np.ndarray
     stance_leg: np.ndarray
+    residual_sampled_pct_bw: np.ndarray
 
 
 def away_from_touchdowns(stance_leg: np.ndarray, frames: int = 1) -> np.ndarray:
@@ -152,6 +159,7 @@ def analyse_trial(
     forms: tuple[str, ...] = ("paper", "quadratic"),
     features: tuple[str, ...] = ("position", "velocity"),
     bootstrap: int = 0,
+    plate_threshold_n: float = 50.0,
 ) -> TrialAnalysis:
     """Layers A and C on one C3D trial (see the module docstring).
 
@@ -171,6 +179,9 @@ def analyse_trial(
         on the twin, 1.4 mm in stance against 7.6 mm with COM - COP alone).
     bootstrap:
         Bootstrap replicates of the identification.
+    plate_threshold_n:
+        A plate sample with a smaller force magnitude counts as unloaded, N (about 10 SD of the
+        plates' noise; noise-free data can use a tiny value).
 
     Raises
     ------
@@ -201,18 +212,127 @@ def analyse_trial(
     stance_leg = _frame_stance(t, stances)
     total, cop = forces.total(cop_threshold_n=50.0)
     cop_f = cop[at]
-    inputs = SlipInputs.from_contacts(t, bt.com_m, np.where(np.isfinite(cop_f), cop_f, np.nan), list(stance_leg),
-                                      com_velocity_m_per_s=bt.com_velocity_m_per_s, source=str(path))
-    fits = {f: fit_marker_map(pos[inputs.frame], inputs, marker_names=human.markers.names, form=f, features=features)
+    raw = SlipInputs.from_contacts(t, bt.com_m, np.where(np.isfinite(cop_f), cop_f, np.nan), list(stance_leg),
+                                   com_velocity_m_per_s=bt.com_velocity_m_per_s, source=str(path))
+    inputs = sagittal_inputs(raw)
+    # Eq. 3 is per axis, (alpha (COM_j - COP_j) + beta)^2: its lateral axis needs the lateral
+    # state as measured; the general quadratic uses the sagittal SLIP state (sagittal_inputs).
+    fits = {f: fit_marker_map(pos[inputs.frame], raw if f == "paper" else inputs, marker_names=human.markers.names,
+                              form=f, features=features)
             for f in forms}
     bodies = contact_bodies(human, "prosthetic") + contact_bodies(human, "intact")
-    wrenches = [ExternalWrench(forces.force_n[at, k], np.nan_to_num(forces.cop_m[at, k]), bodies,
-                               np.nan_to_num(forces.free_moment_nm[at, k]) * 0.0, label=f"plate {lab}", threshold_n=50.0)
-                for k, lab in enumerate(forces.labels)]
+    wrenches = plate_wrenches(forces, at, dt, bodies, mass_kg=human.total_mass_kg, cutoff_hz=cutoff_hz,
+                              threshold_n=plate_threshold_n)
     res = inverse_dynamics(human, motion, wrenches)
+    # The plates sampled at the frame times, for comparison: a force step between frames shows
+    # up here as a residual, because the differenced kinematics cannot follow it.
+    sampled = [ExternalWrench(forces.force_n[at, k], np.nan_to_num(forces.cop_m[at, k]), bodies,
+                              label=f"plate {lab}", threshold_n=plate_threshold_n)
+               for k, lab in enumerate(forces.labels)]
+    res_sampled = inverse_dynamics(human, motion, sampled)
     return TrialAnalysis(Path(path), t, ik.rms_mm, ik.success, legs, fits, inputs, pos[inputs.frame],
                          res.residual_force_pct_bw, res.hip_torque("prosthetic")[:, 0], res.blade_bending_moment_n_m,
-                         stance_leg)
+                         stance_leg, res_sampled.residual_force_pct_bw)
+
+
+def plate_wrenches(
+    forces,
+    frame_samples: np.ndarray,
+    dt_s: float,
+    bodies: tuple[str, ...],
+    *,
+    mass_kg: float,
+    cutoff_hz: float | None,
+    order: int = 4,
+    threshold_n: float = 50.0,
+) -> list[ExternalWrench]:
+    """The plates' wrenches at the marker frames, processed exactly like the kinematics.
+
+    The kinematic accelerations are second differences of (filtered) frame samples: the central
+    second difference of a position is the triangle-weighted mean of its acceleration over one
+    frame either side, so a force that changes within a frame interval (a touchdown, a liftoff)
+    is seen by the kinematics only through that window. Comparing it with the force *sampled*
+    at the frame time leaves a residual of up to half a touchdown step (Bisseling & Hof 2006,
+    "Handling of impact forces in inverse dynamics"). Here each plate's force and moment about
+    the lab origin are integrated twice over the analog samples (trapezoid rule), sampled at
+    the frames and passed through the same filter and stencils
+    (:func:`rspopt.kinematics.differentiate_samples`): force and motion see the same window.
+    The processed wrench is applied at its centre of pressure (clipped to the loaded area) with
+    the rest of its moment as a free moment, so the wrench itself is preserved exactly.
+
+    Parameters
+    ----------
+    forces:
+        :class:`rspopt.measured.ForceData`.
+    frame_samples:
+        ``(n_frames,)`` index of the analog sample at each marker frame (an integer ratio).
+    dt_s:
+        Marker frame interval, s.
+    bodies:
+        Candidate contact bodies (:func:`rspopt.inverse_dynamics.contact_bodies`).
+    mass_kg:
+        Body mass (gravity's share of each plate is processed with it), kg.
+    cutoff_hz, order:
+        The kinematics' low-pass filter (``None``: none).
+    threshold_n:
+        Analog samples of a plate with a smaller force magnitude are unloaded (their noise and
+        meaningless centre of pressure are dropped), N.
+    """
+    from scipy.integrate import cumulative_trapezoid
+
+    from .kinematics import differentiate_samples
+
+    t = forces.time_s
+    n_plates = len(forces.labels)
+    # Gravity is processed with the force (a share per plate, added back afterwards): the
+    # kinematics' COM is a parabola in flight, and a filter treats a parabola near the ends
+    # of the record differently from a constant; only the sum enters Newton's law.
+    share = np.array([0.0, mass_kg * GRAVITY_M_PER_S2 / n_plates, 0.0])
+    out = []
+    for k, lab in enumerate(forces.labels):
+        f = forces.force_n[:, k]
+        loaded = np.all(np.isfinite(f), axis=1) & (np.linalg.norm(np.nan_to_num(f), axis=1) > threshold_n)
+        f = np.where(loaded[:, None], f, 0.0)
+        cop = np.where(loaded[:, None], np.nan_to_num(forces.cop_m[:, k]), 0.0)
+        free = np.where(loaded[:, None], np.nan_to_num(forces.free_moment_nm[:, k]), 0.0)
+        w = np.hstack([f - share, np.cross(cop, f) + free])  # force less gravity's share, moment about the origin
+        pos = cumulative_trapezoid(cumulative_trapezoid(w, t, axis=0, initial=0.0), t, axis=0, initial=0.0)
+        wf = differentiate_samples(pos[frame_samples], dt_s, cutoff_hz=cutoff_hz, order=order)[2]
+        force, moment = wf[:, :3] + share, wf[:, 3:]
+        # COP on the floor (y = 0): M = p x F gives p_x = M_z / F_y, p_z = -M_x / F_y.
+        if loaded.any():
+            lo, hi = cop[loaded].min(axis=0), cop[loaded].max(axis=0)
+        else:
+            lo = hi = np.zeros(3)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            point = np.column_stack([moment[:, 2] / force[:, 1], np.zeros(len(force)), -moment[:, 0] / force[:, 1]])
+        point = np.clip(np.where(np.isfinite(point), point, 0.5 * (lo + hi)), lo, hi)
+        free_moment = moment - np.cross(point, force)
+        out.append(ExternalWrench(force, point, bodies, free_moment, label=f"plate {lab}", threshold_n=1e-9))
+    return out
+
+
+def sagittal_inputs(inputs: SlipInputs, reference: SlipInputs | None = None) -> SlipInputs:
+    """The SLIP state without its lateral part: the planar SLIP has no lateral state.
+
+    The lateral COM - COP is set to its mean per phase (of ``reference``, default ``inputs``
+    itself) and the lateral COM velocity to zero. On lab data those two are marker and plate
+    noise of a millimetre; as features of the quadratic map they were fitted like signal, and a
+    simulated SLIP (lateral COM velocity exactly 0) then sat outside their range or on their
+    overfitted terms (metre errors at the swing foot in a long flight).
+    """
+    ref = inputs if reference is None else reference
+    com, cop, vel = inputs.com_m.copy(), inputs.cop_m.copy(), inputs.com_velocity_m_per_s.copy()
+    if inputs.dim == 3:
+        vel[:, 2] = 0.0
+        for ph in inputs.phase_names():
+            m, mr = inputs.phase_mask(ph), ref.phase_mask(ph)
+            if mr.any():
+                # Both from the reference, so that the feature is the same number, to the last
+                # bit, in the training data and in a reconstruction.
+                cop[m, 2] = float(np.mean(ref.cop_m[mr, 2]))
+                com[m, 2] = cop[m, 2] + float(np.mean(ref.com_m[mr, 2] - ref.cop_m[mr, 2]))
+    return SlipInputs(inputs.t_s, com, cop, vel, inputs.phase, inputs.in_stance, inputs.frame, inputs.source)
 
 
 def _initial_com_state(forces, t_frames: np.ndarray, com_m: np.ndarray, mass_kg: float) -> tuple[tuple, tuple]:
@@ -233,12 +353,18 @@ def _initial_com_state(forces, t_frames: np.ndarray, com_m: np.ndarray, mass_kg:
 
 @dataclass(frozen=True)
 class SimBlade:
-    """A blade to simulate: prosthetic leg stiffness (N/m) and damping (N s/m)."""
+    """A blade to simulate: prosthetic leg stiffness (N/m) and damping (N s/m).
+
+    ``base`` is the twin recording whose legs, touchdown rule, speed, whole-body model (blade
+    shape) and reconstruction map the blade is simulated with (``""``: the study's
+    ``map_recording``).
+    """
 
     name: str
     K: float
     D: float
     label: str
+    base: str = ""
 
 
 @dataclass(frozen=True)
@@ -274,6 +400,8 @@ class BladeRun:
         Prosthetic stances in the run.
     step_lengths_m:
         Distances between successive COPs of the simulated SLIP, m (how regular its gait is).
+    ik_failed_frames:
+        Frames on which inverse kinematics did not converge.
     """
 
     blade: SimBlade
@@ -289,6 +417,7 @@ class BladeRun:
     outside_training_fraction: float
     n_prosthetic_stances: int
     step_lengths_m: tuple[float, ...]
+    ik_failed_frames: int = 0
 
 
 def simulate_blade(
@@ -303,12 +432,14 @@ def simulate_blade(
     n_stances: int = 4,
     rate_hz: float = 200.0,
     cutoff_hz: float | None = 20.0,
+    ik_max_iterations: int = 1000,
 ) -> BladeRun:
     """Simulate the SLIP with ``blade`` on ``base``'s legs, reconstruct, run IK and ID.
 
     The run starts 0.05 s before a prosthetic touchdown at ``speed_m_per_s`` (vertical velocity
-    -0.7 m/s at touchdown, as the twin) and lasts ``n_stances`` stances; the lateral COM is 0,
-    the lateral COP of each leg its mean in the twin; the COP constraint holds
+    -0.7 m/s at touchdown, as the twin) and lasts ``n_stances`` stances; the lateral COP of
+    each leg is its mean in the training data and the lateral COM - COP the training data's mean
+    in each phase (the planar SLIP has no lateral state); the COP constraint holds
     :data:`CONTACT_MARKERS` at their mean twin offsets within 1 mm.
     """
     biped = base.with_blade(K=blade.K, D=blade.D)
@@ -331,10 +462,16 @@ def simulate_blade(
     vel = np.column_stack([s["state"][:, 2:], np.zeros(len(t))])
     cop = np.column_stack([s["cop_x"], np.zeros(len(t)), [lat.get(l, 0.0) for l in legs]])
     inputs = SlipInputs.from_contacts(t, com, cop, list(legs), com_velocity_m_per_s=vel, source=f"SLIP {blade.name}")
+    # The planar SLIP has no lateral state: its lateral COM - COP is the training data's in each
+    # phase (see sagittal_inputs).
+    inputs = sagittal_inputs(inputs, twin_inputs)
     contact = ContactConstraint.from_data(twin_markers_m, twin_inputs, marker_names=fit.map.marker_names,
                                           contact_markers=CONTACT_MARKERS)
     rec = reconstruct(fit.map, inputs, contact=contact)
-    ik = solve_ik(human, np.asarray(rec.markers_m), settings=IKSettings())
+    # Reconstructed markers are not a rigid body: Gauss-Newton on a least-squares problem with
+    # a non-zero residual converges linearly, so a frame may need more than the 30 iterations
+    # that suffice for measured markers; the convergence test itself is unchanged.
+    ik = solve_ik(human, np.asarray(rec.markers_m), settings=IKSettings(max_iterations=ik_max_iterations))
     motion = differentiate_motion(human, ik.q, 1.0 / rate_hz, cutoff_hz=cutoff_hz, t0_s=float(inputs.t_s[0]))
     k = inputs.frame
     acc = np.column_stack([s["acc"], np.zeros(len(t))])
@@ -353,7 +490,7 @@ def simulate_blade(
                     com_error_mm,
                     idr.hip_torque("prosthetic")[:, 0], idr.blade_bending_moment_n_m, rec.outside_training_fraction,
                     int(sum(1 for l in steps.leg[:n_stances] if l == "prosthetic")),
-                    tuple(float(d) for d in np.diff(steps.cop_x_m[:n_stances])))
+                    tuple(float(d) for d in np.diff(steps.cop_x_m[:n_stances])), int(np.sum(~ik.converged)))
 
 
 def stance_profile(values: np.ndarray, stance_leg: np.ndarray, leg: str = "prosthetic", n: int = 51) -> np.ndarray:
@@ -446,17 +583,23 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
         rec = tt.str("recording", choices=_RECORDINGS)
         speed = tt.float("speed_m_per_s", table1()[rec].measured_speed_m_per_s, gt=0)
         td = tt.str("touchdown", "auto", choices=("auto", "steady", "table1"))
+        ks = tt.float("blade_K_scale", 1.0, gt=0)
         tt.done()
         try:
             twins.append(TwinSettings(recording=rec, speed_m_per_s=speed, n_stances=n_st, marker_rate_hz=mrate,
                                       force_rate_hz=frate, noise=TwinNoise(**noise), seed=seed + len(twins),
-                                      plate_length_m=plen, plate_width_m=pwid, touchdown=td))
+                                      plate_length_m=plen, plate_width_m=pwid, touchdown=td, blade_K_scale=ks))
         except InputError as err:
             raise InputError(err.reason, file=top.file, field=tt.prefix,
                              **({"value": err.value} if err.has_value else {})) from None
     tw.done()
     if not twins:
         raise top.error("twin.trials", "give at least one [[twin.trials]] entry")
+    names = [t.name for t in twins]
+    if len(set(names)) != len(names):
+        raise top.error("twin.trials", "each trial needs its own recording / blade_K_scale", names)
+    if not any(t.blade_K_scale == 1.0 for t in twins):
+        raise top.error("twin.trials", "at least one trial must wear a recording's own blade (blade_K_scale = 1)", names)
     rt = top.table("reconstruction", {})
     forms = rt.strs("forms", ("paper", "quadratic"))
     bad = [f for f in forms if f not in ("paper", "quadratic")]
@@ -465,7 +608,8 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     feats = rt.strs("quadratic_features", ("position", "velocity"))
     if not feats or any(f not in ("position", "velocity") for f in feats) or len(set(feats)) != len(feats):
         raise rt.error("quadratic_features", 'must be distinct entries of "position", "velocity"', list(feats))
-    map_rec = rt.str("map_recording", twins[-1].recording, choices=[t.recording for t in twins])
+    own = [t.recording for t in twins if t.blade_K_scale == 1.0]
+    map_rec = rt.str("map_recording", own[-1], choices=own)
     cutoff = rt.float("cutoff_hz", 20.0, gt=0)
     rt.done()
     st = top.table("simulation", {})
@@ -475,7 +619,8 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     blades = []
     for bt in top.tables("blades"):
         bname = bt.str("name")
-        blades.append(SimBlade(bname, bt.float("K", gt=0), bt.float("D"), bt.str("label", bname)))
+        blades.append(SimBlade(bname, bt.float("K", gt=0), bt.float("D", ge=0), bt.str("label", bname),
+                               bt.str("base", map_rec, choices=own)))
         bt.done()
     if not blades:
         raise top.error("blades", "give at least one [[blades]] entry")
@@ -487,10 +632,11 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
                     "prosthetic_side": subject.prosthetic_side or "none", "name": subject.name},
         "twin": {"seed": seed, "n_stances": n_st, "marker_rate_hz": mrate, "force_rate_hz": frate,
                  "plate_length_m": plen, "plate_width_m": pwid, "noise": noise,
-                 "trials": [{"recording": t.recording, "speed_m_per_s": t.speed, "touchdown": t.touchdown} for t in twins]},
+                 "trials": [{"recording": t.recording, "speed_m_per_s": t.speed, "touchdown": t.touchdown,
+                             "blade_K_scale": t.blade_K_scale} for t in twins]},
         "reconstruction": {"forms": list(forms), "quadratic_features": list(feats), "map_recording": map_rec, "cutoff_hz": cutoff},
         "simulation": {"n_stances": sim_n, "max_ik_rms_mm": max_rms},
-        "blades": [{"name": b.name, "K": b.K, "D": b.D, "label": b.label} for b in blades],
+        "blades": [{"name": b.name, "K": b.K, "D": b.D, "label": b.label, "base": b.base} for b in blades],
     }
     if biped is not None:
         resolved["legs"] = {"prosthetic": biped.prosthetic.as_dict(), "intact": biped.intact.as_dict()}
@@ -505,62 +651,113 @@ def _num(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _joint_inputs(analyses: list[TrialAnalysis]) -> tuple[SlipInputs, np.ndarray]:
+    """The SLIP inputs and markers of several trials as one training set (times shifted apart)."""
+    t, parts, off = [], [a.inputs for a in analyses], 0.0
+    for i in parts:
+        t.append(i.t_s - i.t_s[0] + off)
+        off = t[-1][-1] + 1.0
+    joint = SlipInputs(np.concatenate(t), np.vstack([i.com_m for i in parts]), np.vstack([i.cop_m for i in parts]),
+                       np.vstack([i.com_velocity_m_per_s for i in parts]), sum((i.phase for i in parts), ()),
+                       np.concatenate([i.in_stance for i in parts]), np.concatenate([i.frame for i in parts]),
+                       source=" + ".join(str(a.source.name) for a in analyses))
+    return joint, np.concatenate([a.markers_m for a in analyses])
+
+
+def step_sampling_bound_pct_bw(trial, t_frames_s: np.ndarray) -> np.ndarray:
+    """``(n_frames,)`` what the plates' sampling of the twin's force steps can leave, % BW.
+
+    The paper's SLIP lands pre-compressed, so its leg force steps at touchdown, at a time between
+    two analog samples. Integrating the samples (trapezoid rule) puts the step at the middle of
+    that sample interval, up to half an interval ``dt_a / 2`` from the truth, which moves an
+    impulse of up to ``|dF| dt_a / 2`` by that much; a frame whose differencing window (one frame
+    either side) contains the step then carries up to ``|dF| dt_a / (2 h)`` as residual (h the
+    frame interval). Zero on frames with no touchdown within one frame.
+    """
+    cfg = trial.settings
+    h, dta = 1.0 / cfg.marker_rate_hz, 1.0 / cfg.force_rate_hz
+    out = np.zeros(len(t_frames_s))
+    ft = trial.force_t_s
+    for i, t0 in enumerate(trial.steps["t_touchdown_s"]):
+        j = int(np.searchsorted(ft, t0))  # first sample in stance
+        if j >= len(ft):
+            continue
+        jump = float(np.linalg.norm(trial.plate_force_true_n[j, i]))
+        near = np.abs(t_frames_s - t0) < h
+        out[near] += 100.0 * jump * dta / (2 * h) / (trial.biped.mass_kg * GRAVITY_M_PER_S2)
+    return out
+
+
 def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None] = lambda _: None) -> dict:
     """Make the twins, run layers A and C, simulate the blades; write C3D files and figures.
 
     Summary keys
     ------------
-    twins : {recording: {...}}
-        ``c3d`` file name, ``mean_speed_m_per_s``, ``newton_residual_n`` (max |sum of plates -
-        m (a_COM + g)| over frames, noise-free, N), ``newton_residual_noisy_sd_n`` (per axis, N),
-        ``contact_slip_mm``, ``identified`` {leg: {L0, K, D, status}}, ``K_relative_error``
-        {leg}, ``ik_rms_mm`` [mean, max], ``residual_pct_bw`` [mean over stance, max over stance
-        frames away from touchdowns] (plates, IK of the noisy markers; see
-        :func:`away_from_touchdowns`).
+    twins : {name: {...}}
+        Per twin trial (``name`` is the recording, ``_K<percent>`` for a twin whose blade K is
+        scaled): ``c3d`` file name, ``blade_K``, ``mean_speed_m_per_s``, ``newton_residual_n``
+        (max |sum of plates - m (a_COM + g)| over frames, noise-free, N),
+        ``newton_residual_noisy_sd_n`` (per axis, N), ``contact_slip_mm``, ``identified`` {leg:
+        {L0, K, D, status}}, ``K_relative_error`` {leg}, ``ik_rms_mm`` [mean, max],
+        ``residual_pct_bw`` [mean over stance, max over stance frames away from touchdowns]
+        (recorded plates, IK of the noisy markers, the study's filter; plates processed like the
+        kinematics, :func:`plate_wrenches`). For the twins wearing a recording's own blade also
+        ``noise_free``: the same pipeline on the noise-free C3D without a filter:
+        ``residual_pct_bw`` {mean, max, max_sampled (plates sampled at the frame times, the
+        usual comparison), frames, frames_above_1pct, above_1pct [[frame, t_s, %BW, bound]],
+        max_beyond_bound}, where ``bound`` is :func:`step_sampling_bound_pct_bw`; ``check``:
+        every frame below 1 % BW plus that bound.
     reconstruction : {form: {...}}
-        On the map twin: ``stance_error_mm`` [mean, SD], ``per_marker_max_mm`` {min: [name, mm],
-        max: [name, mm]}, ``statuses`` (Ipopt per phase), ``success``.
+        On the map twin alone (as the paper: its own trial): ``stance_error_mm`` [mean, SD],
+        ``per_marker_max_mm`` {min: [name, mm], max: [name, mm]}, ``statuses`` (Ipopt per
+        phase), ``success``.
+    maps : {recording: {...}}
+        The map used for the blades based on each recording, fitted on every twin of that
+        recording (``trained_on``): ``form``, ``stance_error_mm`` [mean, SD], ``success``.
     paper_reconstruction_mm : {"mean": 4.32, "sd": 1.76, "max_min": 2.20, "max_max": 30.2}
     quadratic_no_worse : bool
     blades : {name: {...}}
-        ``K``, ``D``, ``peak_hip_extensor_n_m``, ``peak_hip_flexor_n_m`` (stance mean profile),
-        ``bending_range_n_m`` [min, max] over stance and blade points, ``residual_pct_bw``
-        [mean over stance, max away from touchdowns] after the COM alignment,
-        ``residual_before_alignment_pct_bw`` [mean, max over stance], ``com_error_mm`` [mean,
-        max] of the IK model's COM from the SLIP's, ``ik_rms_mm`` [mean, max],
-        ``outside_training_fraction``, ``ik_success``, ``step_lengths_m`` of the simulated SLIP, ``stance_frames_left_out``
-        (fraction of prosthetic stance frames whose IK residual exceeds ``max_ik_rms_mm``; the
-        hip and bending results skip them).
+        ``K``, ``D``, ``base``, ``peak_hip_extensor_n_m``, ``peak_hip_flexor_n_m`` (stance mean
+        profile), ``bending_range_n_m`` [min, max] over stance and blade points,
+        ``residual_pct_bw`` [mean over stance, max away from touchdowns] after the COM
+        alignment, ``residual_before_alignment_pct_bw`` [mean, max over stance], ``com_error_mm``
+        [mean, max] of the IK model's COM from the SLIP's, ``ik_rms_mm`` [mean, max],
+        ``outside_training_fraction``, ``ik_success``, ``ik_failed_frames``, ``step_lengths_m``
+        of the simulated SLIP, ``stance_frames_left_out`` (fraction of prosthetic stance frames
+        whose IK residual exceeds ``max_ik_rms_mm``; the hip and bending results skip them).
     success : bool
-        False if any Ipopt solve (identification, reconstruction) or IK failed.
+        False if any Ipopt solve (identification, reconstruction) or IK failed, a blade had
+        frames left out, or a noise-free twin failed the residual check.
 
-    Files: ``twin_<recording>.c3d``; ``twins/<recording>.npz`` (IK residual, plate-force ID
-    residual, hip torque and bending per frame, COM, plates, markers); ``marker_error.csv``
-    (per-marker stance mean and maximum per form); ``blades/<name>.npz``; figures
-    ``fig7_hip_torque.png``, ``fig5_blade_bending.png``, ``marker_error.png``, ``ik_residual.png``.
+    Files: ``twin_<name>.c3d``; ``twins/<name>.npz`` (IK residual, plate ID residual, hip torque
+    and bending per frame, COM, plates, markers); ``marker_error.csv`` (per-marker stance mean
+    and maximum per form); ``blades/<name>.npz``; figures ``fig7_hip_torque.png``,
+    ``fig5_blade_bending.png``, ``marker_error.png``, ``ik_residual.png``.
     messages : [str]
     """
     t0 = time.perf_counter()
-    summary: dict = {"twins": {}, "reconstruction": {}, "blades": {}, "messages": [],
+    summary: dict = {"twins": {}, "reconstruction": {}, "maps": {}, "blades": {}, "messages": [],
                      "paper_reconstruction_mm": {"mean": 4.32, "sd": 1.76, "max_min": 2.20, "max_max": 30.2}}
     ok = True
-    analyses = {}
+    analyses: dict[str, TrialAnalysis] = {}
     twins = {}
     for cfg in study.twins:
-        progress(f"twin {cfg.recording}: generating and writing C3D")
+        name = cfg.name
+        progress(f"twin {name}: generating and writing C3D")
         trial = make_twin(cfg, subject=study.subject)
-        twins[cfg.recording] = trial
-        c3d = write_twin_c3d(trial, out.path(f"twin_{cfg.recording}.c3d"))
-        progress(f"twin {cfg.recording}: IK, identification, reconstruction fits, ID")
+        twins[name] = trial
+        c3d = write_twin_c3d(trial, out.path(f"twin_{name}.c3d"))
+        progress(f"twin {name}: IK, identification, reconstruction fits, ID")
+        threshold = max(10.0 * cfg.noise.force_n, 1e-6)
         an = analyse_trial(c3d, trial.human, cutoff_hz=study.cutoff_hz, features=study.features,
-                           forms=study.forms if cfg.recording == study.map_recording else ())
-        analyses[cfg.recording] = an
+                           forms=study.forms if name == study.map_recording else (), plate_threshold_n=threshold)
+        analyses[name] = an
         truth = {"prosthetic": trial.biped.prosthetic, "intact": trial.biped.intact}
         ident = {leg: {"L0": f.L0, "K": f.K, "D": f.D, "status": f.status} for leg, f in an.legs.items()}
         ok &= all(f.success for f in an.legs.values()) and an.ik_success
         stance = an.stance_leg != ""
-        summary["twins"][cfg.recording] = {
-            "c3d": c3d.name, "mean_speed_m_per_s": trial.mean_speed_m_per_s,
+        entry = {
+            "c3d": c3d.name, "blade_K": trial.biped.prosthetic.K, "mean_speed_m_per_s": trial.mean_speed_m_per_s,
             "touchdown": "steady" if trial.biped.prosthetic.theta0 != table1()[cfg.recording].prosthetic.theta0 else "table1",
             "newton_residual_n": float(np.abs(trial.newton_residual_n(noisy=False)).max()),
             "newton_residual_noisy_sd_n": trial.newton_residual_n().std(axis=0).tolist(),
@@ -571,14 +768,39 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "residual_pct_bw": [float(np.mean(an.residual_pct_bw[stance])),
                                 float(np.max(an.residual_pct_bw[away_from_touchdowns(an.stance_leg)]))],
         }
-        out.write_npz(f"twins/{cfg.recording}.npz", t_s=an.t_s, ik_rms_mm=an.ik_rms_mm, residual_pct_bw=an.residual_pct_bw,
+        if cfg.blade_K_scale == 1.0:
+            # The issue's check: the same pipeline on the noise-free file (no filter: there is
+            # no noise to filter), plates processed like the kinematics.
+            progress(f"twin {name}: noise-free pipeline (floating-base residual check)")
+            exact_c3d = write_twin_c3d(trial, out.path(f"twins/{name}_noise_free.c3d"), noisy=False)
+            ex = analyse_trial(exact_c3d, trial.human, cutoff_hz=None, forms=(), plate_threshold_n=1e-6)
+            r = ex.residual_pct_bw
+            bound = step_sampling_bound_pct_bw(trial, ex.t_s)
+            above = np.flatnonzero(r > 1.0)
+            check = bool(np.all(r <= 1.0 + bound))
+            entry["noise_free"] = {
+                "residual_pct_bw": {"mean": float(r.mean()), "max": float(r.max()),
+                                    "max_sampled": float(ex.residual_sampled_pct_bw.max()),
+                                    "frames": int(len(r)), "frames_above_1pct": int(len(above)),
+                                    "above_1pct": [[int(k), float(ex.t_s[k]), float(r[k]), float(bound[k])] for k in above],
+                                    "max_beyond_bound": float(np.max(r - bound))},
+                "ik_rms_mm": [float(np.mean(ex.ik_rms_mm)), float(np.max(ex.ik_rms_mm))],
+                "check": check}
+            ok &= check and ex.ik_success
+            if not check:
+                bad = above[r[above] > 1.0 + bound[above]]
+                summary["messages"].append(
+                    f"twin {name}: noise-free floating-base residual above 1 % BW (+ the plates' sampling bound) on "
+                    f"{len(bad)} frame(s), up to {float(np.max(r[bad])):.2f} % BW at t = "
+                    + ", ".join(f"{ex.t_s[k]:.3f}" for k in bad[:6]) + " s")
+        summary["twins"][name] = entry
+        out.write_npz(f"twins/{name}.npz", t_s=an.t_s, ik_rms_mm=an.ik_rms_mm, residual_pct_bw=an.residual_pct_bw,
                       hip_torque_n_m=an.hip_torque_n_m, bending_n_m=an.bending_n_m, stance_leg=an.stance_leg.astype(str),
                       com_m=trial.com_m, plate_force_n=trial.plate_force_n, markers_m=trial.markers_m)
         if trial.contact_slip_mm > 10:
-            summary["messages"].append(f"twin {cfg.recording}: the contact site misses the COP by up to "
+            summary["messages"].append(f"twin {name}: the contact site misses the COP by up to "
                                        f"{trial.contact_slip_mm:.0f} mm (the SLIP's steps are out of the pattern's reach)")
     an = analyses[study.map_recording]
-    map_twin = twins[study.map_recording]
     for form, fit in an.fits.items():
         e = fit.stance_errors
         (lo_n, lo_v), (hi_n, hi_v) = e.extreme_markers()
@@ -594,12 +816,29 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         out.write_csv("marker_error.csv", columns)
     if {"paper", "quadratic"} <= set(an.fits):
         summary["quadratic_no_worse"] = bool(an.fits["quadratic"].stance_errors.mean_mm <= an.fits["paper"].stance_errors.mean_mm + 1e-9)
-    form = "quadratic" if "quadratic" in an.fits else study.forms[0]
+    form = "quadratic" if "quadratic" in study.forms else study.forms[0]
+    # One map per base recording, fitted on every twin of that recording (its own blade and any
+    # twins with a scaled K): the blades simulated on it then stay inside its training range.
+    maps = {}
+    for rec in dict.fromkeys(b.base or study.map_recording for b in study.blades):
+        members = [n for n, tr in twins.items() if tr.settings.recording == rec]
+        progress(f"map {rec}: {form} form on {', '.join(members)}")
+        inputs, markers = _joint_inputs([analyses[n] for n in members])
+        fit = fit_marker_map(markers, inputs, marker_names=twins[rec].human.markers.names, form=form,
+                             features=study.features if form == "quadratic" else ("position",))
+        maps[rec] = (fit, inputs, markers)
+        e = fit.stance_errors
+        summary["maps"][rec] = {"form": form, "trained_on": members, "stance_error_mm": [e.mean_mm, e.sd_mm],
+                                "success": fit.success}
+        ok &= fit.success
     runs = []
     for blade in study.blades:
-        progress(f"blade {blade.name}: SLIP, reconstruction ({form}), IK, ID")
-        run = simulate_blade(blade, map_twin.biped, map_twin.human, an.fits[form], an.inputs, an.markers_m,
-                             speed_m_per_s=map_twin.settings.speed, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz)
+        rec = blade.base or study.map_recording
+        base = twins[rec]
+        fit, inputs, markers = maps[rec]
+        progress(f"blade {blade.name}: SLIP on the {rec} twin's legs, reconstruction ({form}), IK, ID")
+        run = simulate_blade(blade, base.biped, base.human, fit, inputs, markers,
+                             speed_m_per_s=base.settings.speed, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz)
         runs.append(run)
         # Frames whose reconstructed markers no rigid body fits are not a motion: left out.
         good = run.ik_rms_mm <= study.max_ik_rms_mm
@@ -610,10 +849,13 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         if left_out > 0:
             summary["messages"].append(f"blade {blade.name}: {100 * left_out:.0f} % of the prosthetic stance frames left "
                                        f"out (IK residual > {study.max_ik_rms_mm:g} mm)")
+        if not run.ik_success:
+            summary["messages"].append(f"blade {blade.name}: inverse kinematics did not converge on "
+                                       f"{run.ik_failed_frames} frame(s)")
         st = run.stance_leg != ""
         away = away_from_touchdowns(run.stance_leg)
         summary["blades"][blade.name] = {
-            "K": blade.K, "D": blade.D, "label": blade.label,
+            "K": blade.K, "D": blade.D, "label": blade.label, "base": rec,
             "peak_hip_extensor_n_m": _num(np.nanmax(hip)), "peak_hip_flexor_n_m": _num(-np.nanmin(hip)),
             "bending_range_n_m": [_num(bend.min()), _num(bend.max())] if bend.size else [None, None],
             "residual_pct_bw": [_num(np.mean(run.residual_pct_bw[st])), _num(np.max(run.residual_pct_bw[away]))],
@@ -622,12 +864,13 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "com_error_mm": [_num(np.mean(run.com_error_mm)), _num(np.max(run.com_error_mm))],
             "ik_rms_mm": [_num(np.mean(run.ik_rms_mm)), _num(np.max(run.ik_rms_mm))],
             "outside_training_fraction": run.outside_training_fraction, "ik_success": run.ik_success,
+            "ik_failed_frames": run.ik_failed_frames,
             "step_lengths_m": list(run.step_lengths_m), "stance_frames_left_out": left_out}
-        ok &= run.ik_success
+        ok &= run.ik_success and left_out == 0.0
         out.write_npz(f"blades/{blade.name}.npz", t_s=run.t_s, hip_torque_n_m=run.hip_torque_n_m,
                       bending_n_m=run.bending_n_m, residual_pct_bw=run.residual_pct_bw, ik_rms_mm=run.ik_rms_mm,
                       stance_leg=run.stance_leg.astype(str))
-    _figures(out, an, runs, map_twin.human, study.max_ik_rms_mm)
+    _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm)
     summary["success"] = bool(ok)
     summary["elapsed_s"] = time.perf_counter() - t0
     return summary

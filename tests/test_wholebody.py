@@ -15,8 +15,10 @@ from rspopt.inverse_dynamics import ExternalWrench, contact_bodies, inverse_dyna
 from rspopt.problem import parse_biped, parse_subject, read_toml
 from rspopt.runfolder import RunFolder
 from rspopt.tomlcheck import Table
-from rspopt.twin import TwinSettings, make_twin, write_twin_c3d
-from rspopt.wholebody import analyse_trial, away_from_touchdowns, parse_wholebody, run_wholebody
+from rspopt.reconstruct import SlipInputs
+from rspopt.twin import TwinSettings, make_twin, twin_human, write_twin_c3d
+from rspopt.wholebody import (analyse_trial, away_from_touchdowns, parse_wholebody, plate_wrenches, run_wholebody,
+                              sagittal_inputs, step_sampling_bound_pct_bw)
 
 REPO = Path(__file__).resolve().parents[1]
 PROBLEM = REPO / "problems" / "wholebody_sprinter.toml"
@@ -31,17 +33,47 @@ def twin():
 def exact(twin, tmp_path_factory):
     """Layers A and C on the noise-free C3D (no filter before differentiation)."""
     path = write_twin_c3d(twin, tmp_path_factory.mktemp("c3d") / "exact.c3d", noisy=False)
-    return analyse_trial(path, twin.human, cutoff_hz=None, forms=())
+    return analyse_trial(path, twin.human, cutoff_hz=None, forms=(), plate_threshold_n=1e-6)
 
 
-def test_floating_base_residual_below_one_percent_without_noise(exact):
-    # Away from touchdowns, where the SLIP's pre-compressed spring makes the force step (see
-    # away_from_touchdowns); over all stance frames the median is also below 1 %.
-    away = away_from_touchdowns(exact.stance_leg)
-    assert away.sum() > 50
-    assert exact.residual_pct_bw[away].mean() < 1.0
-    assert np.median(exact.residual_pct_bw[exact.stance_leg != ""]) < 1.0
-    assert exact.residual_pct_bw[away].max() < 5.0
+def test_floating_base_residual_below_one_percent_without_noise(twin, exact):
+    # Plates processed like the kinematics (plate_wrenches): every frame is below 1 % BW except
+    # where a touchdown's force step falls between two analog samples, and there within the
+    # bound that sampling implies (step_sampling_bound_pct_bw, derived, not fitted).
+    r = exact.residual_pct_bw
+    bound = step_sampling_bound_pct_bw(twin, exact.t_s)
+    inner = slice(1, -1)
+    assert np.all(r[inner] <= 1.0 + bound[inner])
+    assert np.all(bound[inner][r[inner] > 1.0] > 0)  # only touchdown frames exceed 1 %
+    # The first and last frames use a one-sided stencil (11 times the central one's error term).
+    assert max(r[0], r[-1]) < 1.5
+    assert (bound > 0).sum() <= 2 * len(twin.steps["leg"])
+    assert np.mean(r) < 0.5
+    # The usual comparison, plates sampled at the frame times, misses by half a step there.
+    assert exact.residual_sampled_pct_bw.max() > 50.0
+    assert np.median(exact.residual_sampled_pct_bw[exact.stance_leg != ""]) < 1.0
+
+
+def test_plate_processing_is_exact_for_a_polynomial_force():
+    # A force whose double integral is a polynomial of degree <= 3 passes the second difference
+    # unchanged: the processed wrench equals the force at the frames, also at the ends.
+    from rspopt.measured import ForceData
+
+    rate, ratio = 2000.0, 10
+    t = np.arange(2001) / rate
+    f = np.zeros((len(t), 1, 3))
+    f[:, 0, 1] = 700.0 + 300.0 * t  # linear in time: the position is a cubic
+    f[:, 0, 0] = -50.0
+    cop = np.zeros_like(f)
+    cop[:, 0, 0] = 1.5
+    cop[:, 0, 2] = 0.1
+    forces = ForceData(("1",), rate, f, cop, np.zeros_like(f))
+    frames = np.arange(0, len(t), ratio)
+    human = twin_human("xtreme")
+    w = plate_wrenches(forces, frames, ratio / rate, contact_bodies(human, "prosthetic"), mass_kg=66.5, cutoff_hz=None)[0]
+    assert np.abs(w.force_n - f[frames, 0]).max() < 1e-6
+    assert np.abs(w.point_m - cop[frames, 0]).max() < 1e-9
+    assert np.abs(w.free_moment_n_m).max() < 1e-6
 
 
 def test_pinocchio_id_matches_the_twins_known_torques(twin, exact):
@@ -55,9 +87,12 @@ def test_pinocchio_id_matches_the_twins_known_torques(twin, exact):
     away = away_from_touchdowns(exact.stance_leg)
     hip = truth.hip_torque("prosthetic")[:, 0]
     assert np.ptp(hip[away]) > 100.0
-    assert np.abs(exact.hip_torque_n_m[away] - hip[away]).max() < 1.0  # N m
+    # The pipeline sees the plates through the kinematics' window (one frame either side), the
+    # truth at the instant: 2 N m on a hip torque that swings by more than 100 N m.
+    assert np.abs(exact.hip_torque_n_m[away] - hip[away]).max() < 2.0  # N m
     pst = away & (exact.stance_leg == "prosthetic")
-    assert np.abs(exact.bending_n_m[pst] - truth.blade_bending_moment_n_m[pst]).max() < 1.0
+    bend = truth.blade_bending_moment_n_m[pst]
+    assert np.abs(exact.bending_n_m[pst] - bend).max() < 0.01 * np.abs(bend).max()  # 1 % of the peak
 
 
 def test_layer_a_on_the_twin_c3d(exact, twin):
@@ -113,27 +148,75 @@ def test_parser_rejects_unknown_keys_and_bad_values():
     assert e.value.field == "reconstruction.forms"
 
 
+def test_sagittal_inputs_put_the_lateral_state_on_the_training_values():
+    rng = np.random.default_rng(0)
+    n = 40
+    legs = ["prosthetic"] * 20 + [""] * 20
+    com = np.column_stack([np.linspace(0, 2, n), 0.95 + 0.01 * rng.standard_normal(n), 1e-3 * rng.standard_normal(n)])
+    cop = np.column_stack([np.full(n, 0.5), np.zeros(n), 0.09 + 1e-3 * rng.standard_normal(n)])
+    vel = np.column_stack([np.full(n, 6.6), rng.standard_normal(n), 0.01 * rng.standard_normal(n)])
+    train = sagittal_inputs(SlipInputs.from_contacts(np.arange(n) / 200, com, cop, legs, com_velocity_m_per_s=vel))
+    assert np.all(train.com_velocity_m_per_s[:, 2] == 0)
+    sim = sagittal_inputs(SlipInputs.from_contacts(np.arange(n) / 200, com * [1, 1, 0], cop * [1, 1, 0], legs,
+                                                   com_velocity_m_per_s=vel * [1, 1, 0]), train)
+    for ph in train.phase_names():
+        zt = train.features(("position",))[train.phase_mask(ph), 2]
+        zs = sim.features(("position",))[sim.phase_mask(ph), 2]
+        assert np.ptp(zt) < 1e-15 and np.abs(zs - zt[0]).max() < 1e-15  # the same number, to rounding
+    assert np.array_equal(sim.com_m[:, :2], com[:, :2])
+
+
 def test_study_end_to_end(tmp_path):
     raw = read_toml(PROBLEM)
     raw["twin"]["n_stances"] = 4
     raw["simulation"]["n_stances"] = 3
-    raw["blades"] = raw["blades"][:2]
+    # The two recordings' own twins and one training twin; the Sprinter blade on its own twin
+    # and the 125 % Xtreme on the Xtreme twins.
+    raw["twin"]["trials"] = [t for t in raw["twin"]["trials"] if t.get("blade_K_scale", 1.0) in (1.0, 1.3)]
+    raw["blades"] = [b for b in raw["blades"] if b["name"] in ("sprinter_1e90", "xtreme_K125")]
     study = _study(raw, str(PROBLEM))
-    assert study.resolved["kind"] == "wholebody" and len(study.twins) == 2
+    assert study.resolved["kind"] == "wholebody" and len(study.twins) == 3
     with RunFolder(tmp_path, study.name) as out:
         summary = run_wholebody(study, out, progress=lambda _: None)
         out.write_json("summary.json", summary)  # allow_nan=False: no NaN as a number
     folder = tmp_path / study.name
-    for name in ("twin_sprinter_1e90.c3d", "twin_xtreme.c3d", "fig7_hip_torque.png", "fig5_blade_bending.png",
-                 "marker_error.png", "ik_residual.png", "summary.json"):
+    for name in ("twin_sprinter_1e90.c3d", "twin_xtreme.c3d", "twin_xtreme_K130.c3d", "fig7_hip_torque.png",
+                 "fig5_blade_bending.png", "marker_error.png", "ik_residual.png", "summary.json"):
         assert (folder / name).is_file(), name
     s = json.loads((folder / "summary.json").read_text())
     assert isinstance(s["success"], bool)
     for rec, tw in s["twins"].items():
         assert tw["newton_residual_n"] < 1e-6
         assert abs(tw["K_relative_error"]["prosthetic"]) < 0.03
+    assert set(k for k, tw in s["twins"].items() if "noise_free" in tw) == {"sprinter_1e90", "xtreme"}
+    nf = s["twins"]["xtreme"]["noise_free"]["residual_pct_bw"]
+    assert nf["max_sampled"] > 50 and nf["mean"] < 0.5
+    for k, _t, r, bound in nf["above_1pct"]:  # touchdown frames within their bound, or an end frame
+        assert r <= 1.0 + bound or (k in (0, nf["frames"] - 1) and r < 1.5)
+    assert s["twins"]["xtreme_K130"]["blade_K"] == pytest.approx(1.3 * 20400.0)
+    assert s["maps"]["xtreme"]["trained_on"] == ["xtreme", "xtreme_K130"]
     assert s["reconstruction"]["quadratic"]["statuses"]
     assert s["quadratic_no_worse"] is True
-    assert set(s["blades"]) == {"sprinter_1e90", "xtreme"}
+    assert set(s["blades"]) == {"sprinter_1e90", "xtreme_K125"}
     for b in s["blades"].values():
         assert b["peak_hip_extensor_n_m"] is None or np.isfinite(b["peak_hip_extensor_n_m"])
+        assert b["outside_training_fraction"] < 0.05 or b["base"] == "sprinter_1e90"
+    assert s["blades"]["xtreme_K125"]["base"] == "xtreme"
+    # success is the conjunction of the checks it reports
+    checks = [tw["noise_free"]["check"] for tw in s["twins"].values() if "noise_free" in tw]
+    checks += [b["ik_success"] and b["stance_frames_left_out"] == 0 for b in s["blades"].values()]
+    assert s["success"] <= all(checks)
+
+
+def test_parser_names_duplicate_trials_and_unknown_bases():
+    raw = read_toml(PROBLEM)
+    bad = copy.deepcopy(raw)
+    bad["twin"]["trials"].append(dict(bad["twin"]["trials"][-1]))
+    with pytest.raises(InputError) as e:
+        _study(bad)
+    assert "twin.trials" in str(e.value)
+    bad = copy.deepcopy(raw)
+    bad["blades"][0]["base"] = "xtreme_K130"  # a training twin is no base
+    with pytest.raises(InputError) as e:
+        _study(bad)
+    assert "base" in str(e.value)
