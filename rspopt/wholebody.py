@@ -76,6 +76,9 @@ CONTACT_MARKERS = {"stance:prosthetic": ("RBL10", "RBM10"), "stance:intact": ("L
 
 _G = np.array([0.0, GRAVITY_M_PER_S2, 0.0])
 
+FLIGHT_COP = "next"
+"""Which stance's COP a flight frame is mapped from (see :meth:`SlipInputs.from_contacts`)."""
+
 
 @dataclass(frozen=True)
 class TrialAnalysis:
@@ -213,7 +216,7 @@ def analyse_trial(
     total, cop = forces.total(cop_threshold_n=50.0)
     cop_f = cop[at]
     raw = SlipInputs.from_contacts(t, bt.com_m, np.where(np.isfinite(cop_f), cop_f, np.nan), list(stance_leg),
-                                   com_velocity_m_per_s=bt.com_velocity_m_per_s, source=str(path))
+                                   com_velocity_m_per_s=bt.com_velocity_m_per_s, flight_cop=FLIGHT_COP, source=str(path))
     inputs = sagittal_inputs(raw)
     # Eq. 3 is per axis, (alpha (COM_j - COP_j) + beta)^2: its lateral axis needs the lateral
     # state as measured; the general quadratic uses the sagittal SLIP state (sagittal_inputs).
@@ -461,7 +464,8 @@ def simulate_blade(
     com = np.column_stack([s["state"][:, :2], np.zeros(len(t))])
     vel = np.column_stack([s["state"][:, 2:], np.zeros(len(t))])
     cop = np.column_stack([s["cop_x"], np.zeros(len(t)), [lat.get(l, 0.0) for l in legs]])
-    inputs = SlipInputs.from_contacts(t, com, cop, list(legs), com_velocity_m_per_s=vel, source=f"SLIP {blade.name}")
+    inputs = SlipInputs.from_contacts(t, com, cop, list(legs), com_velocity_m_per_s=vel, flight_cop=FLIGHT_COP,
+                                      source=f"SLIP {blade.name}")
     # The planar SLIP has no lateral state: its lateral COM - COP is the training data's in each
     # phase (see sagittal_inputs).
     inputs = sagittal_inputs(inputs, twin_inputs)
