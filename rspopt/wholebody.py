@@ -18,15 +18,23 @@ Conventions
   medio-lateral axis), positive = extensor (:meth:`InverseDynamicsResult.hip_torque`).
 * Bending moment: the internal moment about the blade's lateral axis at each blade joint, exerted
   by the proximal on the distal part (:attr:`InverseDynamicsResult.blade_bending_moment_n_m`).
-* Floating-base residual: the force the world would have to add at the pelvis, % body weight. On
-  twin data the SLIP's force steps at touchdown (its spring lands pre-compressed); finite
-  differences of 200 Hz markers cannot follow a step, so residuals are also given away from the
-  touchdown frames (:func:`away_from_touchdowns`).
-* The maps are fitted on one twin (``map_recording``): the twins wear different blades, so a
-  blade marker of one is not the same point on the other.
+* Floating-base residual: the force the world would have to add at the pelvis, % body weight.
+  The plates are processed exactly like the kinematics (:func:`plate_wrenches`: integrated
+  twice, sampled at the frames, filtered and differenced with the same filter and stencil), so
+  both see the same window; sampled at the frame times instead, the SLIP's force step at
+  touchdown (its spring lands pre-compressed) left up to 110-200 % BW on the noise-free twins.
+  What remains at a touchdown frame is the 2 kHz sampling of the step
+  (:func:`step_sampling_bound_pct_bw`). The study checks the noise-free twins frame by frame
+  (no filter: there is no noise) and reports the recorded (noisy, filtered) ones.
+* Maps: one per twin recording, fitted on every twin of it (its own blade and twins with a
+  scaled blade K, ``blade_K_scale``), on the sagittal SLIP state (:func:`sagittal_inputs`: the
+  planar SLIP has no lateral state); the twins wear different blades, so a blade marker of one
+  recording is not the same point on the other. Each simulated blade uses the legs, touchdown
+  rule, speed, model and map of its ``base`` twin. Flight frames are mapped from the next
+  stance's COP (:data:`FLIGHT_COP`).
 * A map holds SLIP states outside its training range at the range's bounds; reconstructed frames
   that no rigid model fits (IK residual above ``max_ik_rms_mm``) are left out of the results and
-  counted in the summary.
+  counted in the summary (and make the study fail).
 """
 
 from __future__ import annotations

@@ -94,3 +94,19 @@ def test_bad_settings_name_the_field():
     with pytest.raises(InputError) as e:
         TwinNoise(marker_mm=-1.0)
     assert e.value.field == "twin.noise.marker_mm"
+
+
+def test_a_scaled_blade_is_the_recordings_twin_with_another_k():
+    base = TwinSettings(recording="xtreme", n_stances=2, seed=5)
+    stiff = TwinSettings(recording="xtreme", n_stances=2, seed=5, blade_K_scale=1.3)
+    assert base.name == "xtreme" and stiff.name == "xtreme_K130"
+    a, b = make_twin(base), make_twin(stiff)
+    assert b.biped.prosthetic.K == pytest.approx(1.3 * a.biped.prosthetic.K)
+    assert b.biped.intact == a.biped.intact and b.biped.prosthetic.theta0 == a.biped.prosthetic.theta0
+    # a stiffer blade: a shorter prosthetic stance, still Newton's law exactly
+    assert np.diff(b.steps["t_touchdown_s"][:1].tolist() + b.steps["t_liftoff_s"][:1].tolist()) < \
+        np.diff(a.steps["t_touchdown_s"][:1].tolist() + a.steps["t_liftoff_s"][:1].tolist())
+    assert np.abs(b.newton_residual_n(noisy=False)).max() < 1e-6
+    with pytest.raises(InputError) as e:
+        TwinSettings(blade_K_scale=0.0)
+    assert e.value.field == "twin.blade_K_scale"
