@@ -36,6 +36,7 @@ __all__ = [
     "write_trc",
     "write_mot",
     "write_csv",
+    "animate_model",
     "grf_columns",
     "animate",
     "SprintMotion",
@@ -623,3 +624,34 @@ def export_sprint(
                         follow="COM", duration_s=gif_duration_s, title=f"{labels.get(blade, blade)}: SLIP")
         result[blade] = SprintExport(c3d=c3d, trc=trc, mot=mot, gif=g)
     return result
+
+
+def animate_model(
+    model: Any,
+    q: Any,
+    path: str | Path,
+    fps: float = 20.0,
+    *,
+    rate_hz: float,
+    duration_s: float | None = None,
+    title: str = "",
+) -> Path:
+    """A stick-figure GIF of a Pinocchio model moving through configurations ``q``.
+
+    Each joint origin is a point and each joint is drawn to its parent, so the figure is the
+    model's own skeleton (the whole-body sprint of a blade, for instance); the view follows the
+    floating base. ``q`` is ``(n_frames, model.nq)`` at ``rate_hz``.
+    """
+    import pinocchio as pin
+
+    q = np.asarray(q, dtype=float)
+    data = model.createData()
+    pos = np.empty((q.shape[0], model.njoints, 3))
+    for k, qk in enumerate(q):
+        pin.forwardKinematics(model, data, qk)
+        pos[k] = [data.oMi[j].translation for j in range(model.njoints)]
+    labels = [f"{j}:{name}" for j, name in enumerate(model.names)]
+    # Joint 0 is the universe; the floating base (joint 1) is the root of the drawn tree.
+    segments = [(labels[model.parents[j]], labels[j]) for j in range(2, model.njoints)]
+    return animate(pos, labels, segments, path, fps, rate_hz=rate_hz, follow=labels[1], window_m=3.0,
+                   duration_s=duration_s, title=title, size_px=(480, 320))

@@ -48,6 +48,7 @@ from typing import Callable
 import numpy as np
 
 from .errors import InputError
+from .export import animate_model
 from .human import HumanModel
 from .identify import identify_legs
 from .inverse_dynamics import ExternalWrench, contact_bodies, inverse_dynamics, slip_contact
@@ -429,6 +430,7 @@ class BladeRun:
     n_prosthetic_stances: int
     step_lengths_m: tuple[float, ...]
     ik_failed_frames: int = 0
+    q: np.ndarray | None = field(default=None, repr=False)
 
 
 def simulate_blade(
@@ -502,7 +504,7 @@ def simulate_blade(
                     com_error_mm,
                     idr.hip_torque("prosthetic")[:, 0], idr.blade_bending_moment_n_m, rec.outside_training_fraction,
                     int(sum(1 for l in steps.leg[:n_stances] if l == "prosthetic")),
-                    tuple(float(d) for d in np.diff(steps.cop_x_m[:n_stances])), int(np.sum(~ik.converged)))
+                    tuple(float(d) for d in np.diff(steps.cop_x_m[:n_stances])), int(np.sum(~ik.converged)), ik.q)
 
 
 def stance_profile(values: np.ndarray, stance_leg: np.ndarray, leg: str = "prosthetic", n: int = 51) -> np.ndarray:
@@ -881,7 +883,14 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         ok &= run.ik_success and left_out == 0.0
         out.write_npz(f"blades/{blade.name}.npz", t_s=run.t_s, hip_torque_n_m=run.hip_torque_n_m,
                       bending_n_m=run.bending_n_m, residual_pct_bw=run.residual_pct_bw, ik_rms_mm=run.ik_rms_mm,
-                      stance_leg=run.stance_leg.astype(str))
+                      stance_leg=run.stance_leg.astype(str), q=run.q)
+        # The whole-body sprint of this blade as a stick figure (the model's own skeleton).
+        animate_model(base.human.model, run.q, out.path(f"exports/{blade.name}_wholebody.gif"),
+                      rate_hz=1.0 / float(np.median(np.diff(run.t_s))), duration_s=1.5,
+                      title=f"{blade.label}: whole body reconstructed from the SLIP")
+    for rec in dict.fromkeys(b.base or study.map_recording for b in study.blades):
+        # The digital human of each base recording, for other tools (Pinocchio, ROS, OpenSim importers).
+        out.write_text(f"exports/human_{rec}.urdf", twins[rec].human.urdf)
     _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm)
     summary["success"] = bool(ok)
     summary["elapsed_s"] = time.perf_counter() - t0

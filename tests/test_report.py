@@ -438,3 +438,15 @@ def test_report_opens_in_chromium_with_every_figure(which, forward_run, identify
     if keep:
         Path(keep).mkdir(parents=True, exist_ok=True)
         shutil.copy(shot, Path(keep) / f"report_{which}.png")
+
+
+COMMITTED_REPORTS = sorted((Path(__file__).resolve().parents[1] / "results").glob("*/report.html"))
+
+
+@pytest.mark.parametrize("page", COMMITTED_REPORTS, ids=lambda p: p.parent.name)
+def test_every_shipped_problem_report_opens_in_chromium(page, tmp_path):
+    # The committed reports of results/, one per shipped problem: every figure decodes.
+    n = page.read_text().count("<img ")
+    title, shot = _open_in_chromium(page, tmp_path)
+    assert n > 0 and title == f"IMAGES {n}/{n}"
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
