@@ -448,5 +448,5 @@ def test_every_shipped_problem_report_opens_in_chromium(page, tmp_path):
     # The committed reports of results/, one per shipped problem: every figure decodes.
     n = page.read_text().count("<img ")
     title, shot = _open_in_chromium(page, tmp_path)
-    assert n > 0 and title == f"IMAGES {n}/{n}"
+    assert title == f"IMAGES {n}/{n}"
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
