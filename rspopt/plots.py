@@ -20,6 +20,8 @@ __all__ = [
     "force_fit",
     "line_with_marks",
     "com_replay",
+    "sensitivity_bars",
+    "floquet_multipliers",
 ]
 
 
@@ -182,4 +184,42 @@ def com_replay(stances: Sequence, simulated: Sequence[np.ndarray], *, title: str
     a2.set_ylabel("COM error (mm)")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
+    return fig
+
+
+def sensitivity_bars(sens: Mapping[str, Mapping[str, float]], values: Mapping[str, float], *, objective: str = "objective",
+                     title: str = "Sensitivity of the optimum"):
+    """Elasticities of the optimum, d ln(y*) / d ln(p) = (p / y*) dy*/dp, for the objective, K* and D*.
+
+    ``sens`` maps a parameter to ``{objective, K, D}`` derivatives, ``values`` gives the parameter
+    value and the optimum's ``objective``, ``K``, ``D`` (a parameter without a value is left out).
+    """
+    names = [n for n in sens if values.get(n) not in (None, 0)]
+    outs = [objective, "K", "D"]
+    fig, ax = plt.subplots(figsize=(7, 0.45 * len(names) + 1.6))
+    y = np.arange(len(names))
+    for i, o in enumerate(outs):
+        e = [values[n] / values[o] * sens[n][o] if values.get(o) else np.nan for n in names]
+        ax.barh(y + (i - 1) * 0.27, e, height=0.25, label=f"{o}*")
+    ax.set_yticks(y, names)
+    ax.axvline(0, color="black", lw=0.8)
+    ax.set_xlabel("elasticity d ln(optimum) / d ln(parameter)")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="x")
+    return fig
+
+
+def floquet_multipliers(multipliers: Sequence[tuple[float, float]], *, title: str = "Floquet multipliers of the stride map"):
+    """Multipliers in the complex plane with the unit circle: inside is stable."""
+    fig, ax = plt.subplots(figsize=(4.2, 4.2))
+    th = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(np.cos(th), np.sin(th), color="0.5", lw=1)
+    z = np.asarray(multipliers, dtype=float).reshape(-1, 2)
+    ax.plot(z[:, 0], z[:, 1], "o", color="crimson", ms=8)
+    for re, im in z:
+        ax.annotate(f"{np.hypot(re, im):.3f}", (re, im), textcoords="offset points", xytext=(6, 6), fontsize=9)
+    lim = max(1.2, 1.1 * float(np.max(np.abs(z))) if z.size else 1.2)
+    ax.set(xlim=(-lim, lim), ylim=(-lim, lim), xlabel="Re", ylabel="Im", title=title, aspect="equal")
+    ax.grid(alpha=0.3)
     return fig

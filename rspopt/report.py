@@ -1106,6 +1106,8 @@ def codesign_sections(data: RunData) -> list[Section]:
         ("effort_over_stiffness.png", "Effort of the periodic stride with the blade K fixed; the optimum and the blades."),
         ("stride_com.png", "COM over one periodic stride, re-run by the forward simulator."),
         ("continuation.png", "The optimum traced over the continuation parameter (warm-started)."),
+        ("sensitivity.png", "Elasticities of the optimum (objective, K*, D*) from the NLP's KKT system."),
+        ("floquet.png", "Floquet multipliers of the optimum's stride map with the touchdown control held."),
     ), "d(objective, K*, D*) / d(parameter)")
     return sections + generic_sections(data, skip=("comparison", "optimum", "sensitivity", "stability",
                                                    "multistart", "identifiability"))
@@ -1134,6 +1136,7 @@ def sprint_codesign_sections(data: RunData) -> list[Section]:
     sections += _figures_and_sensitivity(data, (
         ("design_map.png", "100 m time over the design box (forward simulator); dots break a limit, crosses fell."),
         ("com_paths.png", "COM paths of the optimised and the measured blades."),
+        ("sensitivity.png", "Elasticities of the 100 m optimum (time, K*, D*) from the NLP's KKT system."),
     ), "d(T*, K*, D*) / d(parameter)")
     return sections + generic_sections(data, skip=("comparison", "optimum", "sensitivity"))
 

@@ -133,7 +133,11 @@ def run_forward(study: ForwardStudy, out: RunFolder, *, progress: Progress = qui
         summary["grid"] = {"K_n_per_m": K, "D_ns_per_m": D, "sprint_time_s": times, "outcome_code": codes,
                            "outcomes": list(OUTCOMES), "wall_time_s": elapsed}
         out.write_npz("grid.npz", K_n_per_m=K, D_ns_per_m=D, sprint_time_s=times, outcome_code=codes)
-        out.save_figure(plots.sprint_time_map(K, D, times, marks={b.label: (b.K, b.D) for b in study.blades},
+        marks = {b.label: (b.K, b.D) for b in study.blades}
+        if np.isfinite(times).any():
+            i, j = np.unravel_index(np.nanargmin(times), times.shape)
+            marks[f"fastest on the map ({times[i, j]:.2f} s)"] = (K[i], D[j])
+        out.save_figure(plots.sprint_time_map(K, D, times, marks=marks,
                                               title="100 m time over blade K and D (Fig. 8)"),
                         "fig8_sprint_time_map.png")
         series = {}
@@ -314,6 +318,13 @@ def run_sprint_codesign(study: SprintCodesignStudy, out: RunFolder, *, progress:
     summary["optimum_beats_feasible_blades"] = beats
     if sol.success:
         summary["sensitivity"] = sprint_sensitivity(sol).as_dict()
+        b = study.biped
+        values = {"mass_kg": b.mass_kg, "intact_K_n_per_m": b.intact.K, "intact_D_ns_per_m": b.intact.D,
+                  "prosthetic_theta0_rad": b.prosthetic.theta0, "intact_theta0_rad": b.intact.theta0,
+                  "max_blade_compression_m": prob.max_blade_compression_m, "max_blade_force_n": prob.max_blade_force_n,
+                  "sprint_time": sol.sprint_time_s, "K": sol.K_n_per_m, "D": sol.D_ns_per_m}
+        out.save_figure(plots.sensitivity_bars(summary["sensitivity"], values, objective="sprint_time",
+                                               title="Sensitivity of the 100 m optimum"), "sensitivity.png")
     progress("mapping the design space with the simulator")
     K = np.linspace(*prob.stiffness_bounds_n_per_m, 31)
     D = np.linspace(*prob.damping_bounds_ns_per_m, 21)
@@ -451,6 +462,12 @@ def run_codesign(study: CodesignStudy, out: RunFolder, *, progress: Progress = q
     summary["stability"] = {"multipliers": [[float(np.real(z)), float(np.imag(z))] for z in fl.multipliers],
                             "stable": fl.stable, "min_liftoff_clearance_m": fl.min_liftoff_clearance_m}
     summary["sensitivity"] = codesign_sensitivity(prob, sol, transcription=tr)
+    g = prob.gait.biped
+    out.save_figure(plots.sensitivity_bars(summary["sensitivity"], {
+        "mass_kg": g.mass_kg, "loss_factor": prob.design.loss_factor, "prosthetic_L0_m": g.prosthetic.L0,
+        "intact_L0_m": g.intact.L0, "intact_K_n_per_m": g.intact.K,
+        "objective": sol.objective, "K": sol.K, "D": sol.D}), "sensitivity.png")
+    out.save_figure(plots.floquet_multipliers(summary["stability"]["multipliers"]), "floquet.png")
 
     progress("effort over blade stiffness (the same stride with K fixed)")
     K_lo, K_hi = prob.design.stiffness_bounds_n_per_m
