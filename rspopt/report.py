@@ -1141,8 +1141,57 @@ def sprint_codesign_sections(data: RunData) -> list[Section]:
     return sections + generic_sections(data, skip=("comparison", "optimum", "sensitivity"))
 
 
+def wholebody_sections(data: RunData) -> list[Section]:
+    """Sections of a whole-body run: what each blade costs the hip and the blade, and how well
+    the whole body was reconstructed (against the paper's 4.32 +/- 1.76 mm)."""
+    s = data.summary
+    blades = s.get("blades") or {}
+    rows = []
+    for name, b in blades.items():
+        if not isinstance(b, Mapping):
+            continue
+        bend = b.get("bending_range_n_m") or [None, None]
+        rows.append((str(b.get("label", name)), fmt(b.get("K"), 1, scale=1e-3), fmt(b.get("D"), 1),
+                     fmt(b.get("peak_hip_extensor_n_m"), 0), fmt(b.get("peak_hip_flexor_n_m"), 0),
+                     f"{fmt(bend[0], 0)} .. {fmt(bend[1], 0)}", fmt((b.get("ik_rms_mm") or [None])[0], 1),
+                     "yes" if b.get("ik_success") else "no"))
+    bullets = []
+    rec = s.get("reconstruction") or {}
+    paper = s.get("paper_reconstruction_mm") or {}
+    for form, r in rec.items():
+        if isinstance(r, Mapping):
+            err = r.get("stance_error_mm") or [None, None]
+            bullets.append(f"Marker reconstruction, {form} form: {_pm(err[0], err[1], 2)} mm over stance "
+                           f"(paper: {fmt(paper.get('mean'), 2)} +/- {fmt(paper.get('sd'), 2)} mm).")
+    if "quadratic_no_worse" in s:
+        bullets.append(f"The general quadratic map is no worse than the paper's form: {'yes' if s['quadratic_no_worse'] else 'NO'}.")
+    if rows:
+        ext = [(r[0], _finite(blades[k].get("peak_hip_extensor_n_m"))) for k, r in zip(blades, rows)]
+        ext = [(n, v) for n, v in ext if v is not None]
+        if ext:
+            lo, hi = min(ext, key=lambda t: t[1]), max(ext, key=lambda t: t[1])
+            bullets.append(f"Peak hip extensor torque on the blade side ranges from {fmt(lo[1], 0)} N m ({lo[0]}) "
+                           f"to {fmt(hi[1], 0)} N m ({hi[0]}).")
+    sections = [Section("Findings", (Bullets(tuple(bullets)),))] if bullets else []
+    if rows:
+        sections.append(Section("Blades: what they cost the hip and the blade", (Table(
+            ("blade", "K (kN/m)", "D (N s/m)", "peak hip extensor (N m)", "peak hip flexor (N m)",
+             "blade bending range (N m)", "IK residual (mm)", "IK converged"), tuple(rows),
+            caption="Simulated blades, whole body reconstructed from the SLIP"),)))
+    figs = [Figure(f, c) for f, c in (
+        ("fig7_hip_torque.png", "Hip torque on the blade side over prosthetic stance (the paper's Fig. 7)."),
+        ("fig5_blade_bending.png", "Bending moment at points along the blade (the paper's Fig. 5)."),
+        ("marker_error.png", "Marker reconstruction error per marker (Eq. 2-3 maps)."),
+        ("ik_residual.png", "Inverse kinematics marker residual per frame."),
+    ) if data.has_figure(f)]
+    if figs:
+        sections.append(Section("Figures", tuple(figs)))
+    return sections + generic_sections(data)
+
+
 RENDERERS: dict[str, Renderer] = {"forward": forward_sections, "identify": identify_sections,
-                                  "codesign": codesign_sections, "sprint_codesign": sprint_codesign_sections}
+                                  "codesign": codesign_sections, "sprint_codesign": sprint_codesign_sections,
+                                  "wholebody": wholebody_sections}
 """Section renderers by ``summary["kind"]``; kinds not listed use :func:`generic_sections`."""
 
 
