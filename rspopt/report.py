@@ -1081,6 +1081,11 @@ def codesign_sections(data: RunData) -> list[Section]:
             else:
                 bullets.append(f"{name}: no periodic gait meets this problem's constraints "
                                f"({r.get('violated') or 'infeasible'}), so it cannot run this way.")
+        times = [(n, _finite(r.get("sprint_time_s"))) for n, r in rows.items()]
+        if any(t is not None for _, t in times):
+            bullets.append("100 m time in the paper's forward model (its touchdown rule, not a steady stride): "
+                           + ", ".join(f"{n} {fmt(t, 2)} s" for n, t in times if t is not None)
+                           + ". The two questions need not pick the same blade.")
         err = _finite(opt.get("periodicity_error"))
         if err is not None:
             bullets.append(f"Checked by the forward simulator: the stride repeats to {fmt(err)} (m, m/s).")

@@ -385,7 +385,8 @@ def run_codesign(study: CodesignStudy, out: RunFolder, *, progress: Progress = q
         max compression; ``periodicity_error`` is the largest |state after one stride - start|
         when the forward simulator re-runs the returned gait (m and m/s).
     comparison : rows (optimum, then each blade on the same NLP with K, D fixed): objective,
-        effort, speed, peak force, compression, step asymmetry, feasible / violated family.
+        effort, speed, peak force, compression, step asymmetry, feasible / violated family, and
+        ``sprint_time_s``: the blade's 100 m time in the paper's forward model.
     optimum_beats_feasible_blades : bool
     identifiability : {reduced_hessian_eigenvalues, flat, active_bounds, active_constraints}
     multistart : {n_starts, n_converged, unique, spread_objective, spread_K, spread_D}
@@ -416,6 +417,14 @@ def run_codesign(study: CodesignStudy, out: RunFolder, *, progress: Progress = q
                          "constraint_violation": sol.constraint_violation, "solve_time_s": sol.solve_time_s,
                          "message": sol.message}
     rows = [_gait_row("optimised blade", sol)] + [_gait_row(name, s) for name, s in res.comparison.blades.items()]
+    # The paper's own measure beside the steady-running one: the 100 m time of each blade under
+    # the paper's forward model (the problem's legs and Table 1 touchdown rule, from touchdown at
+    # the target speed).
+    g0 = prob.gait.biped
+    for row in rows:
+        r = simulate_sprint(g0.with_blade(K=row["K_n_per_m"], D=row["D_ns_per_m"]),
+                            InitialState.at_touchdown(g0, prob.gait.speed_m_per_s))
+        row["sprint_time_s"] = r.sprint_time_s
     summary["comparison"] = rows
     if not sol.success:
         summary["messages"].append(f"the co-design NLP did not converge ({sol.status}): {sol.message}")
