@@ -788,7 +788,13 @@ class _ProcessPool:
         self._ex = ProcessPoolExecutor(max_workers=workers)
 
     def submit(self, fn: Callable, *args: Any) -> Any:
-        return self._ex.submit(fn, *args)
+        try:
+            return self._ex.submit(fn, *args)
+        except BrokenProcessPool:
+            # A worker died after the last wait: this generation's futures report it as they are
+            # collected; the new task goes to a fresh pool.
+            self.restart()
+            return self._ex.submit(fn, *args)
 
     def wait(self, futures: Sequence[Any]) -> set:
         return _wait_futures(futures, return_when=FIRST_COMPLETED).done
@@ -870,13 +876,15 @@ def _submit(pool: Any, queue: list, in_flight: dict, submit: Callable[[list[Poin
     if alone:
         if not in_flight:
             chunk, attempts = queue.pop(alone[-1])
-            in_flight[submit(chunk)] = (chunk, attempts, pool.generation)
+            fut = submit(chunk)  # first: a submit may restart the pool, which starts a generation
+            in_flight[fut] = (chunk, attempts, pool.generation)
         return
     retrying = any(a > 0 for _, a in queue) or any(a > 0 for _, a, _ in in_flight.values())
     limit = pool.workers if retrying else 2 * pool.workers
     while queue and len(in_flight) < limit:
         chunk, attempts = queue.pop()
-        in_flight[submit(chunk)] = (chunk, attempts, pool.generation)
+        fut = submit(chunk)
+        in_flight[fut] = (chunk, attempts, pool.generation)
 
 
 def _default_workers() -> int:
@@ -961,7 +969,7 @@ def run_points(
     queue: list[tuple[list[Point], int]] = [(todo[i:i + size], 0) for i in range(0, len(todo), size)]
     queue.reverse()  # pop() from the end keeps the study's order
     in_flight: dict[Any, tuple[list[Point], int, int]] = {}
-    restarts, new, last_report = 0, 0, -math.inf
+    new, last_report = 0, -math.inf
     raw = dict(problem.raw)
     traj_dir = Path(trajectory_dir) if trajectory_dir is not None else None
     try:
@@ -976,7 +984,6 @@ def run_points(
                 except Exception as err:  # the task, not a point, failed: its worker was lost
                     if pool.lost(err) and generation == pool.generation:
                         pool.restart()
-                        restarts += 1
                     if attempts < _ALONE:
                         queue.extend(([p], attempts + 1) for p in chunk)
                         continue
@@ -1000,7 +1007,9 @@ def run_points(
         pool.cancel()
         raise
     pool.close()
-    return StudyRun(len(points), len(done_before), new, pool.workers, pool.name, time.perf_counter() - t0, restarts)
+    # Every restart starts a generation, also those that a submit to a broken pool made.
+    return StudyRun(len(points), len(done_before), new, pool.workers, pool.name, time.perf_counter() - t0,
+                    pool.generation)
 
 
 # --------------------------------------------------------------------------------------------
