@@ -96,6 +96,9 @@ class RunFolder:
         The problem's name; the final folder is ``results_dir / name``.
     overwrite:
         Replace an existing folder of that name (only once the new one is complete).
+    staging:
+        Stage in this folder instead of a fresh temporary one (created if absent, reused if
+        present), for work that must survive an interruption.
 
     Raises
     ------
@@ -104,7 +107,8 @@ class RunFolder:
         work is done.
     """
 
-    def __init__(self, results_dir: str | Path, name: str, *, overwrite: bool = False) -> None:
+    def __init__(self, results_dir: str | Path, name: str, *, overwrite: bool = False,
+                 staging: str | Path | None = None) -> None:
         self.final = Path(results_dir) / name
         self.overwrite = overwrite
         if self.final.exists() and not overwrite:
@@ -113,7 +117,12 @@ class RunFolder:
                 file=self.final,
             )
         self.final.parent.mkdir(parents=True, exist_ok=True)
-        self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{name}-", dir=self.final.parent))
+        if staging is None:
+            self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{name}-", dir=self.final.parent))
+        else:
+            # A stable staging folder (a resumable study): kept until the final rename.
+            self.dir = Path(staging)
+            self.dir.mkdir(parents=True, exist_ok=True)
         self.files: list[str] = []
 
     def __enter__(self) -> "RunFolder":

@@ -1026,19 +1026,15 @@ class _StudyFolder(RunFolder):
     """A run folder staged in the stable ``.partial-<name>/`` (kept on error, for ``--resume``)."""
 
     def __init__(self, results_dir: str | Path, name: str, *, overwrite: bool, resume: bool) -> None:
-        self.final = Path(results_dir) / name
-        self.overwrite = overwrite
-        self.files = []
-        if self.final.exists() and not overwrite:
-            raise InputError("run folder already exists; pass --overwrite to replace it or remove it first",
-                             file=self.final)
-        self.dir = partial_folder(results_dir, name)
-        if self.dir.exists() and not resume:
+        staging = partial_folder(results_dir, name)
+        interrupted = staging.exists()
+        super().__init__(results_dir, name, overwrite=overwrite, staging=staging)  # checks the final folder
+        if interrupted and not resume:
             if not overwrite:
                 raise InputError("an interrupted study is staged here; pass --resume to continue it "
                                  "or --overwrite to start again", file=self.dir)
             shutil.rmtree(self.dir)
-        self.dir.mkdir(parents=True, exist_ok=True)
+            self.dir.mkdir(parents=True)
         # One coordinator per study: a second one would write the same points twice. A POSIX
         # record lock, not flock: forked pool workers do not inherit it, so it goes with the
         # coordinator (also when the coordinator is killed and its workers linger).
