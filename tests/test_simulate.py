@@ -9,6 +9,7 @@ import pytest
 from scipy.optimize import brentq
 
 from rspopt import dynamics
+from rspopt.errors import InputError
 from rspopt.params import GRAVITY_M_PER_S2 as G, Biped, LegParams
 from rspopt.simulate import InitialState, SimulationSettings, simulate_sprint, sprint_time_grid
 from rspopt.simulate_scipy import sprint_time_scipy
@@ -142,3 +143,78 @@ def test_trajectory_resamples_the_same_motion(sprinter, paper_start):
     for i in range(len(res.steps)):
         k = np.searchsorted(tr.t_s, res.steps.t_liftoff_s[i])
         np.testing.assert_allclose(tr.state[k], res.steps.liftoff_state[i], atol=1e-9)
+
+
+# --------------------------------------------------------------------------------------------
+# The regulated sprint (each touchdown placed to hold speed and apex)
+
+
+@pytest.mark.parametrize("scale", [0.75, 1.0, 1.25])
+def test_regulated_sprint_is_steady_where_the_fixed_rule_is_not(sprinter, scale):
+    from rspopt.simulate import simulate_regulated
+
+    athlete = sprinter.with_blade(K=sprinter.prosthetic.K * scale)
+    reg = simulate_regulated(athlete, 7.11, 1.0, 7)
+    st = reg.steps
+    assert reg.target_error < 1e-9
+    # Every flight has the flight speed; each leg repeats its touchdown and its step length.
+    assert np.allclose(st.liftoff_state[:, 2], reg.flight_speed_m_per_s, atol=1e-9)
+    for leg in ("prosthetic", "intact"):
+        i = [k for k, l in enumerate(st.leg) if l == leg]
+        assert np.allclose(st.touchdown_state[i, 1:], st.touchdown_state[i[0], 1:], atol=1e-8)
+    steps = np.diff(st.cop_x_m)
+    assert np.allclose(steps[2:], steps[:-2], atol=1e-7)
+    assert 1.5 < steps.min() and steps.max() < 2.6  # a sprint's steps
+    # The measured speed is the mean over a stride.
+    mean = (st.touchdown_state[2, 0] - st.touchdown_state[0, 0]) / (st.t_touchdown_s[2] - st.t_touchdown_s[0])
+    assert mean == pytest.approx(7.11, rel=1e-8)
+    # The same blade under the paper's fixed rule (the regulated first touchdown held) does not
+    # repeat its steps at 75 % and 125 % of the Sprinter's K.
+    if scale != 1.0:
+        fixed = replace_legs(athlete, reg)
+        res = simulate_sprint(fixed, InitialState(*reg.start_state, "prosthetic"), SimulationSettings(max_steps=7))
+        assert np.ptp(np.diff(res.steps.cop_x_m)) > 1.0
+
+
+def replace_legs(athlete: Biped, reg) -> Biped:
+    """The athlete with each leg's touchdown rule fixed at its first regulated touchdown."""
+    legs = {}
+    for leg in ("prosthetic", "intact"):
+        k = reg.steps.leg.index(leg)
+        legs[leg] = athlete.leg(leg).with_(H0=float(reg.touchdown_height_m[k]), theta0=float(reg.touchdown_angle_rad[k]))
+    return Biped(athlete.mass_kg, legs["prosthetic"], legs["intact"])
+
+
+def test_regulated_stance_energy_balance_reintegrated_independently(sprinter):
+    # Each stance, integrated again with solve_ivp (rspopt.twin.slip_samples, DOP853), ends in
+    # the simulator's liftoff state, and the spring energy injected at touchdown equals what the
+    # damper dissipates plus the spring energy left at liftoff plus the COM's energy change.
+    from rspopt.simulate import simulate_regulated
+    from rspopt.twin import slip_samples
+
+    reg = simulate_regulated(sprinter, 7.11, 1.0, 4)
+    st, m = reg.steps, sprinter.mass_kg
+    for i, leg_name in enumerate(st.leg):
+        leg = sprinter.leg(leg_name)
+        t = np.linspace(st.t_touchdown_s[i], st.t_liftoff_s[i] - 1e-12, 20001)
+        s = slip_samples(sprinter, st, t, reg.start_state)["state"]
+        assert np.abs(s[-1] - st.liftoff_state[i]).max() < 1e-7
+        dx, dy = s[:, 0] - st.cop_x_m[i], s[:, 1]
+        L = np.hypot(dx, dy)
+        Ld = (dx * s[:, 2] + dy * s[:, 3]) / L
+        com = 0.5 * m * (s[:, 2] ** 2 + s[:, 3] ** 2) + m * G * s[:, 1]
+        spring = 0.5 * leg.K * (L - leg.L0) ** 2
+        dissipated = float(np.sum(0.5 * (Ld[1:] ** 2 + Ld[:-1] ** 2) * np.diff(t))) * leg.D
+        assert 0.5 * leg.K * reg.precompression_m[i] ** 2 == pytest.approx(spring[0], rel=1e-9)
+        balance = (com[-1] + spring[-1] + dissipated) - (com[0] + spring[0])
+        assert abs(balance) < 1e-4 * spring[0]
+
+
+def test_regulated_sprint_names_the_step_it_cannot_hold(sprinter):
+    from rspopt.errors import SolverFailure
+    from rspopt.simulate import simulate_regulated
+
+    with pytest.raises(SolverFailure, match="step 1 \\(prosthetic leg\\)"):
+        simulate_regulated(sprinter, 7.11, 0.8, 3)  # an apex below every liftoff
+    with pytest.raises(InputError):
+        simulate_regulated(sprinter, -1.0, 1.0, 3)
