@@ -20,7 +20,7 @@ from typing import Sequence
 
 import numpy as np
 import pinocchio as pin
-from scipy.signal import butter, filtfilt
+from scipy.signal import butter, filtfilt, savgol_filter
 
 try:  # threadpoolctl is a requested dependency; without it IK still runs, slower under load
     from threadpoolctl import threadpool_limits
@@ -375,13 +375,22 @@ def _lowpass(x: np.ndarray, dt_s: float, cutoff_hz: float | None, order: int) ->
     return filtfilt(b, a, x, axis=0, padtype="odd", padlen=pad)
 
 
-def _second_difference(x: np.ndarray, dt_s: float) -> np.ndarray:
-    """d2x/dt2 by the compact central stencil (error dt^2 x^(4) / 12), one-sided at the ends."""
-    out = np.empty_like(x)
-    out[1:-1] = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt_s**2
-    out[0] = (2 * x[0] - 5 * x[1] + 4 * x[2] - x[3]) / dt_s**2
-    out[-1] = (2 * x[-1] - 5 * x[-2] + 4 * x[-3] - x[-4]) / dt_s**2
-    return out
+STENCIL_HALF_WIDTH = 2
+"""Frames either side of a sample that its derivatives depend on (:func:`differentiate_samples`)."""
+
+
+def _derivative(x: np.ndarray, dt_s: float, deriv: int) -> np.ndarray:
+    """``deriv``-th time derivative by the five-point stencils (error O(dt^4) inside).
+
+    The Savitzky-Golay filter of window 5 and degree 4 interpolates the five samples, so inside
+    the record it is exactly the fourth-order central stencils ((1, -8, 0, 8, -1) / 12 dt and
+    (-1, 16, -30, 16, -1) / 12 dt^2) and at the two samples of each end the same degree-4
+    polynomial through the end's five samples. The three-point stencils left up to 4 % body
+    weight of floating-base residual on the noise-free digital twin (a sprint's joints move
+    fast enough for the dt^2 x^(4) / 12 error of a 200 Hz second difference to show).
+    """
+    return savgol_filter(x, window_length=2 * STENCIL_HALF_WIDTH + 1, polyorder=2 * STENCIL_HALF_WIDTH,
+                         deriv=deriv, delta=dt_s, axis=0, mode="interp")
 
 
 def differentiate_samples(
@@ -394,11 +403,12 @@ def differentiate_samples(
     """The filter and stencils of :func:`differentiate_motion`, applied to plain samples.
 
     Zero-lag Butterworth low-pass (``order`` overall; none when ``cutoff_hz`` is ``None``),
-    then second-order central differences along axis 0. Any signal processed by this function
-    is treated exactly like the coordinates of a motion: for example the double integral of a
-    force-plate signal, so that the force and the kinematic acceleration see the same filter
-    and the same differencing window (the central second difference of a position is the
-    triangle-weighted mean of its acceleration over one sample either side).
+    then fourth-order central differences along axis 0 (five-point stencils, :data:`STENCIL_HALF_WIDTH`
+    samples either side). Any signal processed by this function is treated exactly like the
+    coordinates of a motion: for example the double integral of a force-plate signal, so that
+    the force and the kinematic acceleration see the same filter and the same differencing
+    window (a stencil's second difference of a position is a weighted mean of its acceleration
+    over the stencil's width).
 
     Parameters
     ----------
@@ -420,7 +430,7 @@ def differentiate_samples(
     if not dt_s > 0:
         raise InputError("must be > 0 s", field="dt_s", value=dt_s)
     xf = _lowpass(x, dt_s, cutoff_hz, order)
-    return xf, np.gradient(xf, dt_s, axis=0, edge_order=2), _second_difference(xf, dt_s)
+    return xf, _derivative(xf, dt_s, 1), _derivative(xf, dt_s, 2)
 
 
 def differentiate_motion(
@@ -437,8 +447,8 @@ def differentiate_motion(
     The pelvis orientation is expressed as a rotation vector about a reference orientation (the
     middle frame's), the position and all joint angles are plain coordinates; every coordinate
     is low-pass filtered with a zero-lag Butterworth filter (``order`` overall, as biomechanics
-    reports it, applied forwards and backwards) and differentiated by second-order central
-    differences. Velocities are then mapped to Pinocchio's free-flyer convention
+    reports it, applied forwards and backwards) and differentiated by fourth-order central
+    differences (:func:`differentiate_samples`). Velocities are then mapped to Pinocchio's free-flyer convention
     (pelvis-frame linear and angular velocity).
 
     Parameters
@@ -485,7 +495,7 @@ def differentiate_motion(
     # Body-frame components: d/dt(omega_b) is the angular acceleration; d/dt(R^T p_dot) =
     # R^T p_ddot - omega x (R^T p_dot), which is the free-flyer's linear "acceleration" in
     # Pinocchio (the derivative of the spatial velocity's components).
-    a[:, 3:6] = np.gradient(omega, dt_s, axis=0, edge_order=2)
+    a[:, 3:6] = _derivative(omega, dt_s, 1)
     for k in range(n):
         rot = pin.Quaternion(q_out[k, 3:7]).matrix()
         a[k, :3] = rot.T @ xdd[k, :3] - np.cross(omega[k], v[k, :3])
