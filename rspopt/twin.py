@@ -8,12 +8,13 @@ ezc3d and :func:`rspopt.measured.read_c3d` read like any lab's file.
 
 How the truth is made (one way, so that the centre of mass and the plates obey Newton's law)
 --------------------------------------------------------------------------------------------
-1. **SLIP COM path.** The paper's forward model (:func:`rspopt.simulate.simulate_sprint`) with the
-   recording's Table 1 legs (Sprinter 1E90 or Xtreme), started in flight at the measured speed
-   (7.11 or 6.60 m/s) ``lead_in_s`` before a touchdown at ``touchdown_vy_m_per_s``, prosthetic
-   leg first, for
-   ``n_stances`` stances (the fallback the brief allows: a few simulated steps at the measured
-   speed; the paper's model speeds up a little over them, the trial's mean speed is reported).
+1. **SLIP COM path.** The paper's SLIP with the recording's Table 1 legs (Sprinter 1E90 or
+   Xtreme; L0, K, D) sprinting ``n_stances`` stances, prosthetic leg first, at the measured
+   speed (7.11 or 6.60 m/s), every touchdown placed so that each flight has that speed and the
+   apex :data:`REGULATED_APEX_M` (:func:`rspopt.simulate.simulate_regulated`; a steady sprint,
+   the athlete injecting at touchdown what the dampers take). The record starts at the apex
+   before the first touchdown. ``touchdown="table1"`` uses the paper's fixed rule with Table
+   1's H0, theta0 instead (its steps alternate 0.6 m and 3-4 m, see :data:`REGULATED_APEX_M`).
    Each stance is integrated again with ``scipy.integrate.solve_ivp`` (DOP853, rtol 1e-11) from
    the simulator's touchdown state through :func:`rspopt.dynamics.stance_terms`, so the COM
    state, its acceleration and the leg force are exact at every sample time (flight is exactly
@@ -26,11 +27,12 @@ How the truth is made (one way, so that the centre of mass and the plates obey N
    ``r_blade_bottom``, the intact ball of the foot ``l_mtp_sole``) is put on the COP by damped
    least squares on that leg's joints (hip; knee and ankle flexion; the blade joints' flexion,
    i.e. the blade bends, and the prosthetic knee), and the correction fades out over
-   ``blend_s`` (80 ms) before touchdown and after liftoff so that the motion stays smooth (with
-   40 ms the fade's joint accelerations were fast enough that 200 Hz differences of the
-   noise-free markers missed the COM acceleration by up to 14 % of body weight in flight). The swing leg
-   is not collision-checked: around the events its foot or blade tip passes up to 15 cm
-   (Sprinter twin; 7 cm Xtreme) below the floor for a few frames. No result here depends on it
+   ``blend_s`` (80 ms) before touchdown and after liftoff with a C2 ramp so that the motion
+   stays smooth (with 40 ms, or a C1 ramp, the fade's joint accelerations were fast enough
+   that 200 Hz differences of the noise-free markers missed the COM acceleration by up to
+   14 % and 3 % of body weight in flight). The swing leg
+   is not collision-checked: around the events its blade markers pass up to 6 cm
+   (Sprinter twin; 4 cm Xtreme) below the floor for a few frames. No result here depends on it
    (the plates see only the stance), but a viewer shows it.
 4. **COM.** :func:`rspopt.kinematics.align_com` shifts the pelvis so that the model's COM is the
    SLIP COM exactly (position, velocity, acceleration); steps 3-4 are repeated ``iterations``
@@ -78,7 +80,8 @@ from .errors import InputError
 from .human import LAB_FROM_MODEL, BladeGeometry, HumanModel, Prosthesis, build_human
 from .kinematics import Motion, align_com, body_trajectory, differentiate_motion
 from .params import GRAVITY_M_PER_S2, Biped, Subject, paper_subject, table1
-from .simulate import InitialState, SimulationSettings, simulate_sprint
+from .errors import SolverFailure
+from .simulate import InitialState, SimulationSettings, simulate_regulated, simulate_sprint
 
 __all__ = [
     "FILE_FROM_LAB",
@@ -94,7 +97,8 @@ __all__ = [
     "twin_human",
     "twin_biped",
     "slip_samples",
-    "STEADY_TOUCHDOWN",
+    "slip_sprint",
+    "REGULATED_APEX_M",
 ]
 
 FILE_FROM_LAB = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
@@ -116,19 +120,17 @@ PATTERN_DEG: Mapping[str, tuple[tuple[float, float], ...]] = {
 _TRUNK_LEAN_DEG = 8.0  # forward lean at the lumbar joint
 _ARM_SWING = 0.8  # shoulder flexion = -ARM_SWING x (the same side hip's flexion - its mean)
 
-STEADY_TOUCHDOWN = {
-    "xtreme": {"prosthetic": (1.26, 0.06), "intact": (1.26, 0.06)},
-    "sprinter_1e90": {"prosthetic": (1.208, 0.0646), "intact": (1.452, 0.1207)},
-}
-"""Touchdown angle theta0 (rad) and pre-compression L0 - H0 / sin(theta0) (m) per leg for
-``touchdown="steady"``. Table 1's own H0, theta0 make the paper's model alternate 0.6 m and
-3-4 m steps (the next leg lands at once when a liftoff ends below its H0), which no whole-body
-pattern can follow. Found with the simulator from the measured speed, touchdown vy -0.7 m/s:
-Xtreme by a grid (theta0 1.10-1.40 rad, pre-compression 0-0.06 m, shared by both legs): 9 steps
-of 2.2 / 2.6 m at 6.60 -> 6.60 m/s. Sprinter 1E90 by Nelder-Mead per leg (no shared rule gave
-regular steps with flight): steps of 2.0-2.2 m with 0.15-0.24 s flights, but the speed rises
-from 7.11 to 8.5 m/s over 10 steps (an accelerating sprint; the intact leg lands 12 cm
-pre-compressed)."""
+REGULATED_APEX_M = {"sprinter_1e90": 1.00, "xtreme": 1.02}
+"""Flight apex (COM height, m) each recording's twin holds with ``touchdown="regulated"``.
+
+Table 1's own H0, theta0 make the paper's model alternate 0.6 m and 3-4 m steps (a liftoff
+below the next H0 lands the next leg at once), which no whole-body pattern can follow; the
+regulated sprint (:func:`rspopt.simulate.simulate_regulated`) instead places each leg to hold
+the measured speed and this apex. The apexes are the lowest (to 0.01 m) at which every step of
+both the recording's blade and 75 % / 125 % of its stiffness has a sprint-like root: Sprinter
+1E90 at 7.11 m/s, steps 1.97 m, stance 0.13 / 0.10 s, flight 0.17 s; Xtreme at 6.60 m/s,
+steps 2.02 m, stance 0.11 / 0.11 s, flight 0.20 s (below them the stance of the softer blade
+cannot lift the COM back to the apex)."""
 
 CONTACT_SITES = {"prosthetic": "r_blade_bottom", "intact": "l_mtp_sole"}
 """Model sites put on the COP in stance (right transfemoral model)."""
@@ -169,19 +171,24 @@ class TwinSettings:
         Table 1 recording whose legs (and blade shape) the twin uses: ``"sprinter_1e90"`` or
         ``"xtreme"``.
     speed_m_per_s:
-        Horizontal COM speed at the start (the measured speed: 7.11 and 6.60 m/s); ``None``
-        takes the recording's.
+        The measured speed (7.11 and 6.60 m/s; ``None`` takes the recording's): the mean
+        horizontal COM speed over a stride of the regulated sprint, the speed at the start with
+        ``touchdown="table1"``.
     n_stances:
         Stances recorded (one per plate; 7 plates in the study).
     touchdown:
-        ``"steady"``: the legs' L0, K, D from Table 1 with the touchdown rule of
-        :data:`STEADY_TOUCHDOWN` (a steady sprint); ``"table1"``: Table 1's H0 and theta0 too;
-        ``"auto"``: steady where :data:`STEADY_TOUCHDOWN` has a rule, else Table 1.
+        ``"regulated"``: the legs' L0, K, D from Table 1, each touchdown placed so that every
+        flight has the measured speed and the apex ``apex_height_m``
+        (:func:`rspopt.simulate.simulate_regulated`: a steady sprint, the record starts at the
+        apex before the first touchdown); ``"table1"``: the paper's fixed rule with Table 1's
+        H0 and theta0, started ``lead_in_s`` before a touchdown at ``touchdown_vy_m_per_s``.
+    apex_height_m:
+        Flight apex of the regulated sprint, m (``None``: :data:`REGULATED_APEX_M`).
     touchdown_vy_m_per_s:
-        Vertical COM velocity at the first touchdown, m/s (the simulation starts ``lead_in_s``
-        earlier on the ballistic arc that arrives there).
+        ``"table1"`` only: vertical COM velocity at the first touchdown, m/s (the simulation
+        starts ``lead_in_s`` earlier on the ballistic arc that arrives there).
     lead_in_s:
-        Flight recorded before the first touchdown, s.
+        ``"table1"`` only: flight recorded before the first touchdown, s.
     marker_rate_hz, force_rate_hz:
         Sampling rates (200 Hz and 2 kHz in the study); the force rate must be an integer
         multiple of the marker rate (C3D stores whole analog samples per frame).
@@ -204,7 +211,8 @@ class TwinSettings:
     recording: str = "sprinter_1e90"
     speed_m_per_s: float | None = None
     n_stances: int = 7
-    touchdown: str = "auto"
+    touchdown: str = "regulated"
+    apex_height_m: float | None = None
     touchdown_vy_m_per_s: float = -0.7
     lead_in_s: float = 0.05
     marker_rate_hz: float = 200.0
@@ -224,11 +232,11 @@ class TwinSettings:
             raise InputError("must be > 0 m/s", field="twin.speed_m_per_s", value=self.speed_m_per_s)
         if not (isinstance(self.n_stances, int) and 2 <= self.n_stances <= 20):
             raise InputError("must be an integer in [2, 20]", field="twin.n_stances", value=self.n_stances)
-        if self.touchdown not in ("auto", "steady", "table1"):
-            raise InputError('must be "auto", "steady" or "table1"', field="twin.touchdown", value=self.touchdown)
-        if self.touchdown == "steady" and self.recording not in STEADY_TOUCHDOWN:
-            raise InputError(f"no steady touchdown rule for {self.recording} (known: {', '.join(STEADY_TOUCHDOWN)})",
-                             field="twin.touchdown", value=self.touchdown)
+        if self.touchdown not in ("regulated", "table1"):
+            raise InputError('must be "regulated" or "table1"', field="twin.touchdown", value=self.touchdown)
+        if self.apex_height_m is not None and not (isinstance(self.apex_height_m, (int, float))
+                                                   and math.isfinite(self.apex_height_m) and 0.5 <= self.apex_height_m <= 2.0):
+            raise InputError("must be a height in [0.5, 2] m", field="twin.apex_height_m", value=self.apex_height_m)
         if not math.isfinite(self.touchdown_vy_m_per_s):
             raise InputError("must be finite", field="twin.touchdown_vy_m_per_s", value=self.touchdown_vy_m_per_s)
         for name in ("lead_in_s", "marker_rate_hz", "force_rate_hz", "plate_length_m", "plate_width_m", "blend_s"):
@@ -256,6 +264,11 @@ class TwinSettings:
     def speed(self) -> float:
         """The starting speed, m/s."""
         return self.speed_m_per_s if self.speed_m_per_s is not None else table1()[self.recording].measured_speed_m_per_s
+
+    @property
+    def apex(self) -> float:
+        """The regulated sprint's flight apex, m."""
+        return self.apex_height_m if self.apex_height_m is not None else REGULATED_APEX_M[self.recording]
 
 
 @dataclass(frozen=True)
@@ -353,7 +366,11 @@ class TwinTrial:
 
     @property
     def mean_speed_m_per_s(self) -> float:
-        """Mean horizontal COM speed over the trial, m/s."""
+        """Mean horizontal COM speed over the first stride (touchdown to the same leg's next), m/s,
+        as a lab reports a trial's speed; over the whole record with fewer than 3 stances."""
+        td, x = self.steps["t_touchdown_s"], self.steps["cop_m"][:, 0]
+        if len(td) >= 3:  # a periodic stride advances the COM as far as the foot
+            return float((x[2] - x[0]) / (td[2] - td[0]))
         return float((self.com_m[-1, 0] - self.com_m[0, 0]) / (self.t_s[-1] - self.t_s[0]))
 
     def frame_samples(self) -> np.ndarray:
@@ -373,18 +390,41 @@ class TwinTrial:
 
 
 def twin_biped(settings: TwinSettings, mass_kg: float) -> Biped:
-    """The SLIP truth of a twin: Table 1 legs of the recording (blade K times
-    ``settings.blade_K_scale``), touchdown rule per ``settings.touchdown``."""
+    """The SLIP truth of a twin: Table 1 legs of the recording, blade K times
+    ``settings.blade_K_scale`` (with ``touchdown="regulated"`` their H0 and theta0 are not used:
+    :func:`slip_sprint` places every touchdown)."""
     rec = table1()[settings.recording]
-    pros = replace(rec.prosthetic, K=rec.prosthetic.K * settings.blade_K_scale)
-    if settings.touchdown == "table1" or (settings.touchdown == "auto" and settings.recording not in STEADY_TOUCHDOWN):
-        return Biped(mass_kg, pros, rec.intact)
-    rule = STEADY_TOUCHDOWN[settings.recording]
-    legs = []
-    for name, leg in (("prosthetic", pros), ("intact", rec.intact)):
-        theta0, pre = rule[name]
-        legs.append(replace(leg, H0=(leg.L0 - pre) * math.sin(theta0), theta0=theta0))
-    return Biped(mass_kg, *legs)
+    return Biped(mass_kg, replace(rec.prosthetic, K=rec.prosthetic.K * settings.blade_K_scale), rec.intact)
+
+
+def slip_sprint(biped: Biped, settings: TwinSettings, n_stances: int, *, g: float = GRAVITY_M_PER_S2):
+    """The SLIP sprint of a twin's settings: ``(steps, start state (x, y, vx, vy) at t = 0)``.
+
+    ``touchdown="regulated"``: :func:`rspopt.simulate.simulate_regulated` at the settings' speed
+    and apex, from the apex; ``"table1"``: the paper's rule, started ``lead_in_s`` before a
+    touchdown at ``touchdown_vy_m_per_s``. Used for the twins and for the blades simulated on
+    a twin's legs, so both follow one control strategy.
+
+    Raises
+    ------
+    InputError
+        The SLIP cannot make ``n_stances`` stances this way (naming the setting).
+    """
+    if settings.touchdown == "regulated":
+        try:
+            reg = simulate_regulated(biped, settings.speed, settings.apex, n_stances, gravity_m_per_s2=g)
+        except SolverFailure as err:
+            raise InputError(f"the regulated sprint failed: {err.message}", field="twin.apex_height_m", value=settings.apex) from None
+        return reg.steps, reg.start_state
+    T = settings.lead_in_s
+    vy0 = settings.touchdown_vy_m_per_s + g * T
+    start = np.array([0.0, biped.prosthetic.H0 - vy0 * T + 0.5 * g * T * T, settings.speed, vy0])
+    res = simulate_sprint(biped, InitialState(*start, "prosthetic"),
+                          SimulationSettings(finish_distance_m=4.0 * n_stances + 10.0, max_steps=n_stances))
+    if len(res.steps.leg) < n_stances or res.fell:
+        raise InputError(f"the SLIP did not make {n_stances} stances at this speed ({res.outcome})",
+                         field="twin.speed_m_per_s", value=settings.speed)
+    return res.steps, start
 
 
 def twin_human(recording: str, subject: Subject | None = None) -> HumanModel:
@@ -481,9 +521,13 @@ def _leg_phase(t: np.ndarray, touchdowns: np.ndarray, liftoffs: np.ndarray) -> n
         ev_p += [k, k + STANCE_PHASE]
     ev_t, ev_p = np.array(ev_t), np.array(ev_p)
     period = float(np.mean(np.diff(touchdowns))) if len(touchdowns) > 1 else 0.45
-    # Extend by one stride at each end so the record's edges have a phase too.
-    ev_t = np.concatenate([[ev_t[0] - period], ev_t, [ev_t[-1] + period * (1 - STANCE_PHASE)]])
-    ev_p = np.concatenate([[ev_p[0] - 1.0], ev_p, [ev_p[-1] + 1 - STANCE_PHASE]])
+    stance = float(np.mean(np.asarray(liftoffs) - np.asarray(touchdowns)))
+    # Extend by one stride at each end (its touchdown and liftoff), so that the record's edges
+    # have a phase too and the first stride moves like the others (with the previous touchdown
+    # alone, the swing before a leg's first stance ran at a uniform pace: its foot was 0.3 m
+    # away from where the later strides put it, at the same SLIP state).
+    ev_t = np.concatenate([[ev_t[0] - period, ev_t[0] - period + stance], ev_t, [ev_t[-2] + period]])
+    ev_p = np.concatenate([[ev_p[0] - 1.0, ev_p[0] - 1.0 + STANCE_PHASE], ev_p, [ev_p[-2] + 1.0]])
     return PchipInterpolator(ev_t, ev_p, extrapolate=True)(t)
 
 
@@ -538,6 +582,11 @@ def _contact_dofs(human: HumanModel, leg: str) -> np.ndarray:
     return S
 
 
+def _smootherstep(u: float) -> float:
+    """0 at u = 0, 1 at u = 1, first and second derivatives zero at both."""
+    return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+
+
 def _correct_contacts(human: HumanModel, q: np.ndarray, t: np.ndarray, stances: list[dict], blend_s: float) -> np.ndarray:
     """Move each stance leg so that its contact site is at the COP (faded in and out around it).
 
@@ -565,16 +614,19 @@ def _correct_contacts(human: HumanModel, q: np.ndarray, t: np.ndarray, stances: 
                 qk = pin.integrate(model, qk, -dofs @ (J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), r)))
             delta[k] = pin.difference(model, q[k], qk)
         # Outside the stance, continue the first and last corrections with their rate of change
-        # and fade them out (smooth step), so that the motion has no kink at the events.
+        # and fade them out, so that the motion has no kink at the events. The fade is C2 (its
+        # first and second derivatives vanish at both ends): the C1 smooth step 3u^2 - 2u^3
+        # started each fade with an acceleration jump, which the differenced kinematics saw
+        # as up to 3 % body weight of floating-base residual in flight.
         i0, i1 = inside[0], inside[-1]
         rate0 = (delta[inside[1]] - delta[i0]) / (t[inside[1]] - t[i0]) if inside.size > 1 else 0.0
         rate1 = (delta[i1] - delta[inside[-2]]) / (t[i1] - t[inside[-2]]) if inside.size > 1 else 0.0
         for k in np.flatnonzero((t > t[i0] - blend_s) & (t < t[i0])):
             u = (t[k] - (t[i0] - blend_s)) / blend_s
-            delta[k] += u * u * (3 - 2 * u) * (delta[i0] + rate0 * (t[k] - t[i0]))
+            delta[k] += _smootherstep(u) * (delta[i0] + rate0 * (t[k] - t[i0]))
         for k in np.flatnonzero((t > t[i1]) & (t < t[i1] + blend_s)):
             u = 1.0 - (t[k] - t[i1]) / blend_s
-            delta[k] += u * u * (3 - 2 * u) * (delta[i1] + rate1 * (t[k] - t[i1]))
+            delta[k] += _smootherstep(u) * (delta[i1] + rate1 * (t[k] - t[i1]))
     return np.array([pin.integrate(model, q[k], delta[k]) for k in range(len(t))])
 
 
@@ -604,15 +656,7 @@ def make_twin(settings: TwinSettings | None = None, *, subject: Subject | None =
     g = GRAVITY_M_PER_S2
     mass = human.total_mass_kg
     biped = twin_biped(cfg, mass)
-    T = cfg.lead_in_s
-    vy0 = cfg.touchdown_vy_m_per_s + g * T
-    start = np.array([0.0, biped.prosthetic.H0 - vy0 * T + 0.5 * g * T * T, cfg.speed, vy0])
-    res = simulate_sprint(biped, InitialState(*start, "prosthetic"),
-                          SimulationSettings(finish_distance_m=4.0 * cfg.n_stances + 10.0, max_steps=cfg.n_stances + 2))
-    steps = res.steps
-    if len(steps.leg) < cfg.n_stances + 1 or res.fell:
-        raise InputError(f"the SLIP did not make {cfg.n_stances} stances at this speed ({res.outcome})",
-                         field="twin.speed_m_per_s", value=cfg.speed)
+    steps, start = slip_sprint(biped, cfg, cfg.n_stances + 1, g=g)
     # Record until the middle of the flight after the last stance.
     t_end = 0.5 * (steps.t_liftoff_s[cfg.n_stances - 1] + steps.t_touchdown_s[cfg.n_stances])
     ratio = int(round(cfg.force_rate_hz / cfg.marker_rate_hz))

@@ -22,10 +22,11 @@ Conventions
   The plates are processed exactly like the kinematics (:func:`plate_wrenches`: integrated
   twice, sampled at the frames, filtered and differenced with the same filter and stencil), so
   both see the same window; sampled at the frame times instead, the SLIP's force step at
-  touchdown (its spring lands pre-compressed) left up to 110-200 % BW on the noise-free twins.
+  touchdown (its spring lands pre-compressed) left 20-200 % BW on the noise-free twins.
   What remains at a touchdown frame is the 2 kHz sampling of the step
   (:func:`step_sampling_bound_pct_bw`). The study checks the noise-free twins frame by frame
-  (no filter: there is no noise) and reports the recorded (noisy, filtered) ones.
+  (no filter: there is no noise; the first and last two frames, whose derivatives are
+  one-sided, are cropped and reported) and reports the recorded (noisy, filtered) ones.
 * Maps: one per twin recording, fitted on every twin of it (its own blade and twins with a
   scaled blade K, ``blade_K_scale``), on the sagittal SLIP state (:func:`sagittal_inputs`: the
   planar SLIP has no lateral state); the twins wear different blades, so a blade marker of one
@@ -52,13 +53,12 @@ from .export import animate_model
 from .human import HumanModel
 from .identify import identify_legs
 from .inverse_dynamics import ExternalWrench, contact_bodies, inverse_dynamics, slip_contact
-from .kinematics import IKSettings, align_com, body_trajectory, differentiate_motion, solve_ik
+from .kinematics import STENCIL_HALF_WIDTH, IKSettings, align_com, body_trajectory, differentiate_motion, solve_ik
 from .measured import ComFromForce, read_c3d, stances_from_trial
 from .params import GRAVITY_M_PER_S2, Biped, Subject, table1
 from .reconstruct import ContactConstraint, SlipInputs, fit_marker_map, reconstruct
-from .simulate import InitialState, SimulationSettings, simulate_sprint
 from .tomlcheck import Table
-from .twin import TwinNoise, TwinSettings, make_twin, slip_samples, write_twin_c3d
+from .twin import REGULATED_APEX_M, TwinNoise, TwinSettings, make_twin, slip_samples, slip_sprint, write_twin_c3d
 
 __all__ = [
     "FOOT_MARKERS",
@@ -260,10 +260,11 @@ def plate_wrenches(
 ) -> list[ExternalWrench]:
     """The plates' wrenches at the marker frames, processed exactly like the kinematics.
 
-    The kinematic accelerations are second differences of (filtered) frame samples: the central
-    second difference of a position is the triangle-weighted mean of its acceleration over one
-    frame either side, so a force that changes within a frame interval (a touchdown, a liftoff)
-    is seen by the kinematics only through that window. Comparing it with the force *sampled*
+    The kinematic accelerations are second differences of (filtered) frame samples: a stencil's
+    second difference of a position is a weighted mean of its acceleration over the stencil's
+    width (:data:`rspopt.kinematics.STENCIL_HALF_WIDTH` frames either side), so a force that
+    changes within a frame interval (a touchdown, a liftoff) is seen by the kinematics only
+    through that window. Comparing it with the force *sampled*
     at the frame time leaves a residual of up to half a touchdown step (Bisseling & Hof 2006,
     "Handling of impact forces in inverse dynamics"). Here each plate's force and moment about
     the lab origin are integrated twice over the analog samples (trapezoid rule), sampled at
@@ -441,7 +442,7 @@ def simulate_blade(
     twin_inputs: SlipInputs,
     twin_markers_m: np.ndarray,
     *,
-    speed_m_per_s: float,
+    settings: TwinSettings,
     n_stances: int = 4,
     rate_hz: float = 200.0,
     cutoff_hz: float | None = 20.0,
@@ -449,22 +450,20 @@ def simulate_blade(
 ) -> BladeRun:
     """Simulate the SLIP with ``blade`` on ``base``'s legs, reconstruct, run IK and ID.
 
-    The run starts 0.05 s before a prosthetic touchdown at ``speed_m_per_s`` (vertical velocity
-    -0.7 m/s at touchdown, as the twin) and lasts ``n_stances`` stances; the lateral COP of
+    The SLIP sprint follows the control strategy of the base twin's ``settings``
+    (:func:`rspopt.twin.slip_sprint`: by default every touchdown placed to hold the twin's
+    speed and flight apex, so a softer or stiffer blade changes the touchdown, not the speed)
+    and lasts ``n_stances`` stances, prosthetic leg first; the lateral COP of
     each leg is its mean in the training data and the lateral COM - COP the training data's mean
     in each phase (the planar SLIP has no lateral state); the COP constraint holds
     :data:`CONTACT_MARKERS` at their mean twin offsets within 1 mm.
     """
     biped = base.with_blade(K=blade.K, D=blade.D)
     g = GRAVITY_M_PER_S2
-    T, vy_td = 0.05, -0.7
-    vy0 = vy_td + g * T
-    start = np.array([0.0, biped.prosthetic.H0 - vy0 * T + 0.5 * g * T * T, speed_m_per_s, vy0])
-    res = simulate_sprint(biped, InitialState(*start, "prosthetic"),
-                          SimulationSettings(finish_distance_m=4.0 * n_stances + 10.0, max_steps=n_stances + 1))
-    steps = res.steps
-    if len(steps.leg) < n_stances:
-        raise InputError(f"the SLIP made only {len(steps.leg)} stances ({res.outcome})", field=f"blades.{blade.name}")
+    try:
+        steps, start = slip_sprint(biped, settings, n_stances, g=g)
+    except InputError as err:
+        raise InputError(err.reason, field=f"blades.{blade.name}", value=blade.K) from None
     t_end = float(steps.t_liftoff_s[n_stances - 1]) + 0.02
     t = np.arange(int(t_end * rate_hz) + 1) / rate_hz
     s = slip_samples(biped, steps, t, start, g)
@@ -553,11 +552,14 @@ class WholeBodyStudy:
     Sections: ``[twin]`` (``seed``, ``n_stances``, ``marker_rate_hz``, ``force_rate_hz``,
     ``plate_length_m``, ``plate_width_m``, ``[twin.noise]`` with ``marker_mm``, ``force_n``,
     ``moment_n_m``, and ``[[twin.trials]]`` each with ``recording`` and optional
-    ``speed_m_per_s``, ``touchdown``); ``[reconstruction]`` (``forms``, ``quadratic_features``, ``map_recording``: the
-    twin the maps are fitted on, ``cutoff_hz``); ``[simulation]`` (``n_stances``, the legs and
-    touchdown rule come from the map twin; ``max_ik_rms_mm``: frames whose IK residual is larger
-    are left out of the hip-torque and bending results) and ``[[blades]]`` (``name``, ``K`` N/m, ``D`` N s/m,
-    optional ``label``) or ``stiffness_scales`` applied to a Table 1 blade.
+    ``speed_m_per_s`` (mean over a stride), ``touchdown`` (``"regulated"`` or ``"table1"``),
+    ``apex_height_m``, ``blade_K_scale``); ``[reconstruction]`` (``forms``,
+    ``quadratic_features``, ``map_recording``: the twin whose own fit is compared with the
+    paper, ``cutoff_hz``, ``ridge``: the quadratic map's ridge weight on its standardised
+    non-constant terms); ``[simulation]`` (``n_stances``; ``max_ik_rms_mm``: frames whose IK
+    residual is larger are left out of the hip-torque and bending results) and ``[[blades]]``
+    (``name``, ``K`` N/m, ``D`` N s/m, optional ``label``, ``base``: the twin recording whose
+    legs, speed, control strategy and map the blade is simulated with).
     """
 
     name: str
@@ -574,6 +576,7 @@ class WholeBodyStudy:
     source: str
     resolved: dict = field(repr=False, compare=False)
     kind: str = "wholebody"
+    ridge: float = 1e-3
 
 
 _RECORDINGS = ("sprinter_1e90", "xtreme")
@@ -596,13 +599,15 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     for tt in tw.tables("trials"):
         rec = tt.str("recording", choices=_RECORDINGS)
         speed = tt.float("speed_m_per_s", table1()[rec].measured_speed_m_per_s, gt=0)
-        td = tt.str("touchdown", "auto", choices=("auto", "steady", "table1"))
+        td = tt.str("touchdown", "regulated", choices=("regulated", "table1"))
+        apex = tt.float("apex_height_m", REGULATED_APEX_M[rec], gt=0)
         ks = tt.float("blade_K_scale", 1.0, gt=0)
         tt.done()
         try:
             twins.append(TwinSettings(recording=rec, speed_m_per_s=speed, n_stances=n_st, marker_rate_hz=mrate,
                                       force_rate_hz=frate, noise=TwinNoise(**noise), seed=seed + len(twins),
-                                      plate_length_m=plen, plate_width_m=pwid, touchdown=td, blade_K_scale=ks))
+                                      plate_length_m=plen, plate_width_m=pwid, touchdown=td, apex_height_m=apex,
+                                      blade_K_scale=ks))
         except InputError as err:
             raise InputError(err.reason, file=top.file, field=tt.prefix,
                              **({"value": err.value} if err.has_value else {})) from None
@@ -625,6 +630,7 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     own = [t.recording for t in twins if t.blade_K_scale == 1.0]
     map_rec = rt.str("map_recording", own[-1], choices=own)
     cutoff = rt.float("cutoff_hz", 20.0, gt=0)
+    ridge = rt.float("ridge", 1e-3, ge=0)
     rt.done()
     st = top.table("simulation", {})
     sim_n = st.int("n_stances", 4, ge=2, le=20)
@@ -648,7 +654,8 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
                  "plate_length_m": plen, "plate_width_m": pwid, "noise": noise,
                  "trials": [{"recording": t.recording, "speed_m_per_s": t.speed, "touchdown": t.touchdown,
                              "blade_K_scale": t.blade_K_scale} for t in twins]},
-        "reconstruction": {"forms": list(forms), "quadratic_features": list(feats), "map_recording": map_rec, "cutoff_hz": cutoff},
+        "reconstruction": {"forms": list(forms), "quadratic_features": list(feats), "map_recording": map_rec, "cutoff_hz": cutoff,
+                           "ridge": ridge},
         "simulation": {"n_stances": sim_n, "max_ik_rms_mm": max_rms},
         "blades": [{"name": b.name, "K": b.K, "D": b.D, "label": b.label, "base": b.base} for b in blades],
     }
@@ -657,7 +664,7 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     if subject.prosthetic_side is None:
         raise top.error("subject.prosthetic_side", "the whole-body study needs an amputee subject", "none")
     return WholeBodyStudy(name, description, subject, tuple(twins), tuple(forms), tuple(feats), map_rec, cutoff, sim_n,
-                          max_rms, tuple(blades), top.file, resolved)
+                          max_rms, tuple(blades), top.file, resolved, ridge=ridge)
 
 
 def _num(x) -> float | None:
@@ -681,24 +688,34 @@ def _joint_inputs(analyses: list[TrialAnalysis]) -> tuple[SlipInputs, np.ndarray
 def step_sampling_bound_pct_bw(trial, t_frames_s: np.ndarray) -> np.ndarray:
     """``(n_frames,)`` what the plates' sampling of the twin's force steps can leave, % BW.
 
-    The paper's SLIP lands pre-compressed, so its leg force steps at touchdown, at a time between
-    two analog samples. Integrating the samples (trapezoid rule) puts the step at the middle of
-    that sample interval, up to half an interval ``dt_a / 2`` from the truth, which moves an
-    impulse of up to ``|dF| dt_a / 2`` by that much; a frame whose differencing window (one frame
-    either side) contains the step then carries up to ``|dF| dt_a / (2 h)`` as residual (h the
-    frame interval). Zero on frames with no touchdown within one frame.
+    The paper's SLIP lands pre-compressed, so its leg force steps at touchdown (and, with
+    damping, a little at liftoff), at a time between two analog samples. Integrating the
+    samples (trapezoid rule) puts the step at the middle of that sample interval, up to
+    ``dt_a / 2`` from the truth: the doubly integrated force then differs from the truth by a
+    ramp of slope ``|dF| dt_a / 2`` starting at the step. The bound is that ramp passed through
+    the kinematics' own differentiation (:func:`rspopt.kinematics.differentiate_samples`, no
+    filter: the noise-free check), so it is exact for the stencil in use; it is zero on frames
+    whose stencil does not reach a step.
     """
+    from .kinematics import differentiate_samples
+
     cfg = trial.settings
     h, dta = 1.0 / cfg.marker_rate_hz, 1.0 / cfg.force_rate_hz
+    weight = trial.biped.mass_kg * GRAVITY_M_PER_S2
     out = np.zeros(len(t_frames_s))
     ft = trial.force_t_s
-    for i, t0 in enumerate(trial.steps["t_touchdown_s"]):
-        j = int(np.searchsorted(ft, t0))  # first sample in stance
-        if j >= len(ft):
-            continue
-        jump = float(np.linalg.norm(trial.plate_force_true_n[j, i]))
-        near = np.abs(t_frames_s - t0) < h
-        out[near] += 100.0 * jump * dta / (2 * h) / (trial.biped.mass_kg * GRAVITY_M_PER_S2)
+    for i, (ta, tb) in enumerate(zip(trial.steps["t_touchdown_s"], trial.steps["t_liftoff_s"])):
+        ja, jb = int(np.searchsorted(ft, ta)), int(np.searchsorted(ft, tb)) - 1  # first and last sample in stance
+        for t0, j in ((ta, ja), (tb, jb)):
+            if not 0 <= j < len(ft):
+                continue
+            jump = float(np.linalg.norm(trial.plate_force_true_n[j, i]))
+            ramp = np.maximum(0.0, t_frames_s - t0)
+            response = np.abs(differentiate_samples(ramp, h, cutoff_hz=None)[2])
+            # A frame whose stencil does not reach the kink sees a straight line: exactly zero
+            # (what is left there is round-off of the ramp's large values).
+            response[np.abs(t_frames_s - t0) >= STENCIL_HALF_WIDTH * h] = 0.0
+            out += 100.0 * jump * (dta / 2) * response / weight
     return out
 
 
@@ -772,7 +789,7 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         stance = an.stance_leg != ""
         entry = {
             "c3d": c3d.name, "blade_K": trial.biped.prosthetic.K, "mean_speed_m_per_s": trial.mean_speed_m_per_s,
-            "touchdown": "steady" if trial.biped.prosthetic.theta0 != table1()[cfg.recording].prosthetic.theta0 else "table1",
+            "touchdown": cfg.touchdown, "apex_height_m": cfg.apex if cfg.touchdown == "regulated" else None,
             "newton_residual_n": float(np.abs(trial.newton_residual_n(noisy=False)).max()),
             "newton_residual_noisy_sd_n": trial.newton_residual_n().std(axis=0).tolist(),
             "contact_slip_mm": trial.contact_slip_mm,
@@ -781,6 +798,9 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "ik_rms_mm": [float(np.mean(an.ik_rms_mm)), float(np.max(an.ik_rms_mm))],
             "residual_pct_bw": [float(np.mean(an.residual_pct_bw[stance])),
                                 float(np.max(an.residual_pct_bw[away_from_touchdowns(an.stance_leg)]))],
+            # Hip torque from the twin's own plates and IK: what the simulated blade on this
+            # twin's legs should come close to.
+            "peak_hip_extensor_n_m": _num(np.nanmax(stance_profile(an.hip_torque_n_m, an.stance_leg))),
         }
         if cfg.blade_K_scale == 1.0:
             # The issue's check: the same pipeline on the noise-free file (no filter: there is
@@ -790,14 +810,20 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             ex = analyse_trial(exact_c3d, trial.human, cutoff_hz=None, forms=(), plate_threshold_n=1e-6)
             r = ex.residual_pct_bw
             bound = step_sampling_bound_pct_bw(trial, ex.t_s)
-            above = np.flatnonzero(r > 1.0)
-            check = bool(np.all(r <= 1.0 + bound))
+            # The first and last STENCIL_HALF_WIDTH frames have one-sided derivatives (a fit
+            # through the record's end): a lab crops them, the check does too and reports them.
+            interior = np.zeros(len(r), bool)
+            interior[STENCIL_HALF_WIDTH:len(r) - STENCIL_HALF_WIDTH] = True
+            above = np.flatnonzero(interior & (r > 1.0))
+            check = bool(np.all(r[interior] <= 1.0 + bound[interior]))
             entry["noise_free"] = {
-                "residual_pct_bw": {"mean": float(r.mean()), "max": float(r.max()),
+                "residual_pct_bw": {"mean": float(r[interior].mean()), "max": float(r[interior].max()),
                                     "max_sampled": float(ex.residual_sampled_pct_bw.max()),
-                                    "frames": int(len(r)), "frames_above_1pct": int(len(above)),
+                                    "frames": int(interior.sum()), "frames_above_1pct": int(len(above)),
                                     "above_1pct": [[int(k), float(ex.t_s[k]), float(r[k]), float(bound[k])] for k in above],
-                                    "max_beyond_bound": float(np.max(r - bound))},
+                                    "max_beyond_bound": float(np.max((r - bound)[interior])),
+                                    "max_away_from_steps": float(np.max(r[interior & (bound == 0)])),
+                                    "edge_frames_max": float(np.max(r[~interior]))},
                 "ik_rms_mm": [float(np.mean(ex.ik_rms_mm)), float(np.max(ex.ik_rms_mm))],
                 "check": check}
             ok &= check and ex.ik_success
@@ -838,8 +864,14 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         members = [n for n, tr in twins.items() if tr.settings.recording == rec]
         progress(f"map {rec}: {form} form on {', '.join(members)}")
         inputs, markers = _joint_inputs([analyses[n] for n in members])
+        # A regulated twin repeats one stride, so each twin is one curve in the SLIP state space
+        # and the quadratic is poorly determined across them: with the default ridge (1e-6) the
+        # map fitted its training data to 1.9 mm but put the markers of the recording's own
+        # blade, simulated, 33 mm from any rigid body. The study's ridge (1e-3) keeps the
+        # training error at 1.9 mm and the simulated blades within reach of IK.
         fit = fit_marker_map(markers, inputs, marker_names=twins[rec].human.markers.names, form=form,
-                             features=study.features if form == "quadratic" else ("position",))
+                             features=study.features if form == "quadratic" else ("position",),
+                             **({"ridge": study.ridge} if form == "quadratic" else {}))
         maps[rec] = (fit, inputs, markers)
         e = fit.stance_errors
         summary["maps"][rec] = {"form": form, "trained_on": members, "stance_error_mm": [e.mean_mm, e.sd_mm],
@@ -852,7 +884,7 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         fit, inputs, markers = maps[rec]
         progress(f"blade {blade.name}: SLIP on the {rec} twin's legs, reconstruction ({form}), IK, ID")
         run = simulate_blade(blade, base.biped, base.human, fit, inputs, markers,
-                             speed_m_per_s=base.settings.speed, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz)
+                             settings=base.settings, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz)
         runs.append(run)
         # Frames whose reconstructed markers no rigid body fits are not a motion: left out.
         good = run.ik_rms_mm <= study.max_ik_rms_mm

@@ -110,3 +110,19 @@ def test_a_scaled_blade_is_the_recordings_twin_with_another_k():
     with pytest.raises(InputError) as e:
         TwinSettings(blade_K_scale=0.0)
     assert e.value.field == "twin.blade_K_scale"
+
+
+@pytest.mark.parametrize("recording, speed", [("sprinter_1e90", 7.11), ("xtreme", 6.60)])
+def test_twins_sprint_steadily_at_the_measured_speed(recording, speed):
+    trial = make_twin(TwinSettings(recording=recording, n_stances=5, seed=1))
+    assert trial.mean_speed_m_per_s == pytest.approx(speed, rel=1e-8)
+    steps = np.diff(trial.steps["cop_m"][:, 0])
+    assert np.allclose(steps[2:], steps[:-2], atol=1e-6) and 1.8 < steps.min() and steps.max() < 2.2
+    assert trial.steps["leg"][:2] == ("prosthetic", "intact")
+    # The paper's fixed rule is still there, and with Table 1's H0 and theta0 it lands the next
+    # leg at once after some liftoffs (steps well under a metre).
+    table1_rule = make_twin(TwinSettings(recording=recording, n_stances=4, seed=1, touchdown="table1"))
+    assert np.diff(table1_rule.steps["cop_m"][:, 0]).min() < 1.0
+    with pytest.raises(InputError) as e:
+        TwinSettings(recording=recording, apex_height_m=3.0)
+    assert e.value.field == "twin.apex_height_m"

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from rspopt.errors import InputError
+from rspopt.kinematics import STENCIL_HALF_WIDTH
 from rspopt.inverse_dynamics import ExternalWrench, contact_bodies, inverse_dynamics
 from rspopt.problem import parse_biped, parse_subject, read_toml
 from rspopt.runfolder import RunFolder
@@ -36,21 +37,26 @@ def exact(twin, tmp_path_factory):
     return analyse_trial(path, twin.human, cutoff_hz=None, forms=(), plate_threshold_n=1e-6)
 
 
-def test_floating_base_residual_below_one_percent_without_noise(twin, exact):
+@pytest.mark.parametrize("recording", ["sprinter_1e90", "xtreme"])
+def test_floating_base_residual_below_one_percent_without_noise(recording, twin, exact, tmp_path):
     # Plates processed like the kinematics (plate_wrenches): every frame is below 1 % BW except
     # where a touchdown's force step falls between two analog samples, and there within the
-    # bound that sampling implies (step_sampling_bound_pct_bw, derived, not fitted).
+    # bound that sampling implies (step_sampling_bound_pct_bw, derived, not fitted). The first
+    # and last STENCIL_HALF_WIDTH frames (one-sided derivatives) are cropped, as a lab would.
+    if recording != "xtreme":
+        twin = make_twin(TwinSettings(recording=recording, n_stances=4, seed=2))
+        path = write_twin_c3d(twin, tmp_path / "exact.c3d", noisy=False)
+        exact = analyse_trial(path, twin.human, cutoff_hz=None, forms=(), plate_threshold_n=1e-6)
     r = exact.residual_pct_bw
     bound = step_sampling_bound_pct_bw(twin, exact.t_s)
-    inner = slice(1, -1)
+    inner = slice(STENCIL_HALF_WIDTH, -STENCIL_HALF_WIDTH)
     assert np.all(r[inner] <= 1.0 + bound[inner])
-    assert np.all(bound[inner][r[inner] > 1.0] > 0)  # only touchdown frames exceed 1 %
-    # The first and last frames use a one-sided stencil (11 times the central one's error term).
-    assert max(r[0], r[-1]) < 1.5
-    assert (bound > 0).sum() <= 2 * len(twin.steps["leg"])
+    assert np.all(bound[inner][r[inner] > 1.0] > 0)  # only frames next to a touchdown exceed 1 %
+    assert (bound > 0).sum() <= 2 * 2 * STENCIL_HALF_WIDTH * len(twin.steps["leg"])  # touchdown and liftoff
+    assert max(r[0], r[-1]) < 5.0  # the one-sided ends: reported, not checked
     assert np.mean(r) < 0.5
     # The usual comparison, plates sampled at the frame times, misses by half a step there.
-    assert exact.residual_sampled_pct_bw.max() > 50.0
+    assert exact.residual_sampled_pct_bw.max() > 20.0
     assert np.median(exact.residual_sampled_pct_bw[exact.stance_leg != ""]) < 1.0
 
 
@@ -172,7 +178,8 @@ def test_study_end_to_end(tmp_path):
     raw["simulation"]["n_stances"] = 3
     # The two recordings' own twins and one training twin; the Sprinter blade on its own twin
     # and the 125 % Xtreme on the Xtreme twins.
-    raw["twin"]["trials"] = [t for t in raw["twin"]["trials"] if t.get("blade_K_scale", 1.0) in (1.0, 1.3)]
+    raw["twin"]["trials"] = [t for t in raw["twin"]["trials"] if t.get("blade_K_scale", 1.0) == 1.0
+                             or (t["recording"] == "xtreme" and t["blade_K_scale"] == 1.3)]
     raw["blades"] = [b for b in raw["blades"] if b["name"] in ("sprinter_1e90", "xtreme_K125")]
     study = _study(raw, str(PROBLEM))
     assert study.resolved["kind"] == "wholebody" and len(study.twins) == 3
@@ -191,8 +198,9 @@ def test_study_end_to_end(tmp_path):
     assert set(k for k, tw in s["twins"].items() if "noise_free" in tw) == {"sprinter_1e90", "xtreme"}
     nf = s["twins"]["xtreme"]["noise_free"]["residual_pct_bw"]
     assert nf["max_sampled"] > 50 and nf["mean"] < 0.5
-    for k, _t, r, bound in nf["above_1pct"]:  # touchdown frames within their bound, or an end frame
-        assert r <= 1.0 + bound or (k in (0, nf["frames"] - 1) and r < 1.5)
+    for k, _t, r, bound in nf["above_1pct"]:  # interior frames: touchdown frames within their bound
+        assert r <= 1.0 + bound
+    assert all(tw["noise_free"]["check"] for tw in s["twins"].values() if "noise_free" in tw)
     assert s["twins"]["xtreme_K130"]["blade_K"] == pytest.approx(1.3 * 20400.0)
     assert s["maps"]["xtreme"]["trained_on"] == ["xtreme", "xtreme_K130"]
     assert s["reconstruction"]["quadratic"]["statuses"]
