@@ -89,6 +89,7 @@ __all__ = [
     "fit_marker_map",
     "cross_validate",
     "reconstruct",
+    "smootherstep",
     "marker_errors",
 ]
 
@@ -1196,11 +1197,59 @@ class ReconstructedMotion:
     outside_training_fraction: float
 
 
+def smootherstep(u: np.ndarray | float) -> np.ndarray | float:
+    """0 at u <= 0, 1 at u >= 1, and in between 6u^5 - 15u^4 + 10u^3 (C2 at both ends)."""
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+
+
+def _blend_phase_switches(marker_map: MarkerMap, inputs: SlipInputs, pos: np.ndarray, frames: int) -> np.ndarray:
+    """Blend the maps of two phases across each switch between them, C2 in time.
+
+    Each phase has its own map, fitted on its own frames, so the markers jump where the phase
+    changes (on the twin by up to 10-34 mm between the last stance and the first flight frame:
+    a quadratic in the SLIP state fits the swing worst at the ends of a flight). Inverse
+    dynamics differentiates that jump into joint torque spikes at touchdown and liftoff. Here
+    the ``frames`` frames either side of a switch take ``(1 - w) A + w B``, with ``A`` and ``B``
+    the two phases' maps, each evaluated with its own COP (the one at its frame next to the
+    switch) and ``w`` the smootherstep across the window. A map evaluated beyond its phase
+    holds its features at their training range, as everywhere.
+    """
+    by_phase = {pm.phase: pm for pm in marker_map.phases}
+    ph, n = inputs.phase, inputs.n_frames
+    out = pos.copy()
+    for k in range(n - 1):
+        a, b = ph[k], ph[k + 1]
+        if a == b:
+            continue
+        # The window stops at the neighbouring switches: only frames of this run of a and b.
+        lo = k
+        while lo > k + 1 - frames and lo > 0 and ph[lo - 1] == a:
+            lo -= 1
+        hi = k + 1
+        while hi < k + frames and hi + 1 < n and ph[hi + 1] == b:
+            hi += 1
+        idx = np.arange(lo, hi + 1)
+        w = smootherstep((idx - (k + 0.5 - frames)) / (2.0 * frames))
+        both = []
+        for phase, boundary in ((a, k), (b, k + 1)):
+            cop = inputs.cop_m.copy()
+            cop[idx] = inputs.cop_m[boundary]
+            shifted = SlipInputs(inputs.t_s, inputs.com_m, cop, inputs.com_velocity_m_per_s, inputs.phase,
+                                 inputs.in_stance, inputs.frame, inputs.source)
+            mask = np.zeros(n, dtype=bool)
+            mask[idx] = True
+            both.append(by_phase[phase].positions(shifted, mask))
+        out[idx] = (1.0 - w)[:, None, None] * both[0] + w[:, None, None] * both[1]
+    return out
+
+
 def reconstruct(
     marker_map: MarkerMap,
     inputs: SlipInputs,
     *,
     contact: ContactConstraint | None = None,
+    blend_frames: int = 0,
 ) -> ReconstructedMotion:
     """Marker trajectories of a (simulated) SLIP motion from a fitted map.
 
@@ -1215,8 +1264,15 @@ def reconstruct(
         COP kinematic constraint, applied as a projection onto the ball of radius
         ``tolerance_m`` around each contact marker's anchor (the exact solution of the
         per-frame constrained least-squares problem); none when ``None``.
+    blend_frames:
+        Frames either side of each phase switch over which the two phases' maps are blended
+        (:func:`_blend_phase_switches`); 0 switches maps from one frame to the next.
     """
+    if not (isinstance(blend_frames, int) and blend_frames >= 0):
+        raise InputError("must be an integer >= 0", field="blend_frames", value=blend_frames)
     pos = marker_map.predict(inputs)
+    if blend_frames:
+        pos = _blend_phase_switches(marker_map, inputs, pos, blend_frames)
     names = marker_map.marker_names
     worst, moved = (math.nan, 0.0) if contact is None else (0.0, 0.0)
     if contact is not None:

@@ -1177,6 +1177,24 @@ def wholebody_sections(data: RunData) -> list[Section]:
             lo, hi = min(ext, key=lambda t: t[1]), max(ext, key=lambda t: t[1])
             bullets.append(f"Peak hip extensor torque on the blade side ranges from {fmt(lo[1], 0)} N m ({lo[0]}) "
                            f"to {fmt(hi[1], 0)} N m ({hi[0]}).")
+    for name, b in blades.items():
+        v = b.get("hip_vs_twin_n_m") if isinstance(b, Mapping) else None
+        if isinstance(v, Mapping):
+            bullets.append(
+                f"Check against the twin that wore it ({b.get('label', name)}): peak hip extensor "
+                f"{fmt(b.get('peak_hip_extensor_n_m'), 0)} N m simulated, {fmt(v.get('twin_peak_extensor'), 0)} N m from "
+                f"the twin's plates and IK; the stance profiles differ by {fmt(v.get('rms_difference_10_90pct'), 0)} N m "
+                f"RMS over 10-90 % of stance and {fmt(v.get('rms_difference'), 0)} N m over all of it (peak flexor "
+                f"{fmt(b.get('peak_hip_flexor_n_m'), 0)} vs {fmt(v.get('twin_peak_flexor'), 0)} N m: the ends of stance are "
+                f"the least reliable part).")
+    for name, t in (s.get("twins") or {}).items():
+        nf = t.get("noise_free") if isinstance(t, Mapping) else None
+        if isinstance(nf, Mapping):
+            r = nf.get("residual_pct_bw") or {}
+            bullets.append(
+                f"Twin {name}: mean speed {fmt(t.get('mean_speed_m_per_s'), 2)} m/s; noise-free floating-base residual "
+                f"{'below 1 % BW (+ the sampling bound at force steps)' if nf.get('check') else 'ABOVE 1 % BW'} on "
+                f"{fmt(r.get('frames'))} frames, at most {fmt(r.get('max_away_from_steps'), 2)} % BW away from force steps.")
     sections = [Section("Findings", (Bullets(tuple(bullets)),))] if bullets else []
     if rows:
         sections.append(Section("Blades: what they cost the hip and the blade", (Table(
@@ -1184,7 +1202,8 @@ def wholebody_sections(data: RunData) -> list[Section]:
              "blade bending range (N m)", "IK residual (mm)", "IK converged"), tuple(rows),
             caption="Simulated blades, whole body reconstructed from the SLIP"),)))
     figs = [Figure(f, c) for f, c in (
-        ("fig7_hip_torque.png", "Hip torque on the blade side over prosthetic stance (the paper's Fig. 7)."),
+        ("fig7_hip_torque.png", "Hip torque on the blade side over prosthetic stance (the paper's Fig. 7); dashed: "
+                                "from the plates and IK of the twin that wore the blade."),
         ("fig5_blade_bending.png", "Bending moment at points along the blade (the paper's Fig. 5)."),
         ("marker_error.png", "Marker reconstruction error per marker (Eq. 2-3 maps)."),
         ("ik_residual.png", "Inverse kinematics marker residual per frame."),

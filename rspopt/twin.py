@@ -76,11 +76,11 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
 from .dynamics import stance_terms
-from .errors import InputError
+from .errors import InputError, SolverFailure
 from .human import LAB_FROM_MODEL, BladeGeometry, HumanModel, Prosthesis, build_human
 from .kinematics import Motion, align_com, body_trajectory, differentiate_motion
 from .params import GRAVITY_M_PER_S2, Biped, Subject, paper_subject, table1
-from .errors import SolverFailure
+from .reconstruct import smootherstep
 from .simulate import InitialState, SimulationSettings, simulate_regulated, simulate_sprint
 
 __all__ = [
@@ -582,11 +582,6 @@ def _contact_dofs(human: HumanModel, leg: str) -> np.ndarray:
     return S
 
 
-def _smootherstep(u: float) -> float:
-    """0 at u = 0, 1 at u = 1, first and second derivatives zero at both."""
-    return u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-
-
 def _correct_contacts(human: HumanModel, q: np.ndarray, t: np.ndarray, stances: list[dict], blend_s: float) -> np.ndarray:
     """Move each stance leg so that its contact site is at the COP (faded in and out around it).
 
@@ -623,10 +618,10 @@ def _correct_contacts(human: HumanModel, q: np.ndarray, t: np.ndarray, stances: 
         rate1 = (delta[i1] - delta[inside[-2]]) / (t[i1] - t[inside[-2]]) if inside.size > 1 else 0.0
         for k in np.flatnonzero((t > t[i0] - blend_s) & (t < t[i0])):
             u = (t[k] - (t[i0] - blend_s)) / blend_s
-            delta[k] += _smootherstep(u) * (delta[i0] + rate0 * (t[k] - t[i0]))
+            delta[k] += smootherstep(u) * (delta[i0] + rate0 * (t[k] - t[i0]))
         for k in np.flatnonzero((t > t[i1]) & (t < t[i1] + blend_s)):
             u = 1.0 - (t[k] - t[i1]) / blend_s
-            delta[k] += _smootherstep(u) * (delta[i1] + rate1 * (t[k] - t[i1]))
+            delta[k] += smootherstep(u) * (delta[i1] + rate1 * (t[k] - t[i1]))
     return np.array([pin.integrate(model, q[k], delta[k]) for k in range(len(t))])
 
 

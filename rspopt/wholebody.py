@@ -52,9 +52,10 @@ from .errors import InputError
 from .export import animate_model
 from .human import HumanModel
 from .identify import identify_legs
-from .inverse_dynamics import ExternalWrench, contact_bodies, inverse_dynamics, slip_contact
-from .kinematics import STENCIL_HALF_WIDTH, IKSettings, align_com, body_trajectory, differentiate_motion, solve_ik
-from .measured import ComFromForce, read_c3d, stances_from_trial
+from .inverse_dynamics import ExternalWrench, contact_bodies, inverse_dynamics
+from .kinematics import (STENCIL_HALF_WIDTH, IKSettings, align_com, body_trajectory, differentiate_motion,
+                         differentiate_samples, solve_ik)
+from .measured import ComFromForce, ForceData, read_c3d, stances_from_trial
 from .params import GRAVITY_M_PER_S2, Biped, Subject, table1
 from .reconstruct import ContactConstraint, SlipInputs, fit_marker_map, reconstruct
 from .tomlcheck import Table
@@ -293,8 +294,6 @@ def plate_wrenches(
     """
     from scipy.integrate import cumulative_trapezoid
 
-    from .kinematics import differentiate_samples
-
     t = forces.time_s
     n_plates = len(forces.labels)
     # Gravity is processed with the force (a share per plate, added back afterwards): the
@@ -447,6 +446,7 @@ def simulate_blade(
     rate_hz: float = 200.0,
     cutoff_hz: float | None = 20.0,
     ik_max_iterations: int = 1000,
+    blend_frames: int = 3,
 ) -> BladeRun:
     """Simulate the SLIP with ``blade`` on ``base``'s legs, reconstruct, run IK and ID.
 
@@ -480,23 +480,39 @@ def simulate_blade(
     inputs = sagittal_inputs(inputs, twin_inputs)
     contact = ContactConstraint.from_data(twin_markers_m, twin_inputs, marker_names=fit.map.marker_names,
                                           contact_markers=CONTACT_MARKERS)
-    rec = reconstruct(fit.map, inputs, contact=contact)
+    rec = reconstruct(fit.map, inputs, contact=contact, blend_frames=blend_frames)
     # Reconstructed markers are not a rigid body: Gauss-Newton on a least-squares problem with
     # a non-zero residual converges linearly, so a frame may need more than the 30 iterations
     # that suffice for measured markers; the convergence test itself is unchanged.
     ik = solve_ik(human, np.asarray(rec.markers_m), settings=IKSettings(max_iterations=ik_max_iterations))
     motion = differentiate_motion(human, ik.q, 1.0 / rate_hz, cutoff_hz=cutoff_hz, t0_s=float(inputs.t_s[0]))
     k = inputs.frame
-    acc = np.column_stack([s["acc"], np.zeros(len(t))])
-    # The reconstructed body's COM is not the SLIP's; shifting the pelvis so that it is (the
-    # kinodynamic step) makes the SLIP's contact force consistent with the motion.
+    dt = 1.0 / rate_hz
     bt = body_trajectory(human, motion.q, motion.v, motion.a)
     com_error_mm = 1e3 * np.linalg.norm(bt.com_m - com[k], axis=1)
-    aligned = align_com(human, motion, com[k], vel[k], acc[k])
-    wrenches = []
-    for leg, code in (("prosthetic", 0), ("intact", 1)):
-        f = np.where(s["leg"][k] == code, s["force"][k], np.nan)
-        wrenches.append(slip_contact(human, leg, com[k, :2], np.nan_to_num(cop[k, :2]), f, lateral_m=lat[leg]))
+    # The SLIP's contact force goes through the same processing as a lab's plates
+    # (plate_wrenches: integrated twice at 2 kHz, sampled at the frames, filtered and
+    # differenced like the kinematics), and the pelvis is shifted so that the model's COM
+    # follows the SLIP COM through that same filter (the kinodynamic step): force and motion
+    # then see one window. With the force sampled raw and the COM unfiltered, the force step at
+    # touchdown met filtered limb motion and put 100-250 N m into the hip at touchdown and liftoff.
+    ratio = 10
+    tf = np.arange(len(t) * ratio) / (rate_hz * ratio)
+    sf = slip_samples(biped, steps, tf, start, g)
+    force = np.zeros((len(tf), 2, 3))
+    point = np.zeros((len(tf), 2, 3))
+    for j, leg in enumerate(("prosthetic", "intact")):
+        on = sf["leg"] == j
+        dx, dy = sf["cop_x"][on] - sf["state"][on, 0], -sf["state"][on, 1]
+        length = np.hypot(dx, dy)
+        force[on, j, 0], force[on, j, 1] = sf["force"][on] * dx / length, sf["force"][on] * dy / length
+        point[on, j] = np.column_stack([sf["cop_x"][on], np.zeros(on.sum()), np.full(on.sum(), lat[leg])])
+    slip_force = ForceData(("SLIP prosthetic", "SLIP intact"), rate_hz * ratio, force, point, np.zeros_like(force))
+    bodies = contact_bodies(human, "prosthetic") + contact_bodies(human, "intact")
+    wrenches = plate_wrenches(slip_force, k * ratio, dt, bodies, mass_kg=human.total_mass_kg, cutoff_hz=cutoff_hz,
+                              threshold_n=1e-6)
+    com_f, vel_f, acc_f = differentiate_samples(com[k], dt, cutoff_hz=cutoff_hz)
+    aligned = align_com(human, motion, com_f, vel_f, acc_f)
     raw = inverse_dynamics(human, motion, wrenches)
     idr = inverse_dynamics(human, aligned, wrenches)
     return BladeRun(blade, inputs.t_s, legs[k], ik.rms_mm, ik.success, idr.residual_force_pct_bw, raw.residual_force_pct_bw,
@@ -556,8 +572,10 @@ class WholeBodyStudy:
     ``apex_height_m``, ``blade_K_scale``); ``[reconstruction]`` (``forms``,
     ``quadratic_features``, ``map_recording``: the twin whose own fit is compared with the
     paper, ``cutoff_hz``, ``ridge``: the quadratic map's ridge weight on its standardised
-    non-constant terms); ``[simulation]`` (``n_stances``; ``max_ik_rms_mm``: frames whose IK
-    residual is larger are left out of the hip-torque and bending results) and ``[[blades]]``
+    non-constant terms, ``blend_frames``: frames either side of a phase switch over which two
+    phases' maps are blended, :func:`rspopt.reconstruct.reconstruct`); ``[simulation]``
+    (``n_stances``; ``max_ik_rms_mm``: frames whose IK residual is larger are left out of the
+    hip-torque and bending results) and ``[[blades]]``
     (``name``, ``K`` N/m, ``D`` N s/m, optional ``label``, ``base``: the twin recording whose
     legs, speed, control strategy and map the blade is simulated with).
     """
@@ -577,6 +595,7 @@ class WholeBodyStudy:
     resolved: dict = field(repr=False, compare=False)
     kind: str = "wholebody"
     ridge: float = 1e-3
+    blend_frames: int = 3
 
 
 _RECORDINGS = ("sprinter_1e90", "xtreme")
@@ -631,6 +650,7 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     map_rec = rt.str("map_recording", own[-1], choices=own)
     cutoff = rt.float("cutoff_hz", 20.0, gt=0)
     ridge = rt.float("ridge", 1e-3, ge=0)
+    blend = rt.int("blend_frames", 3, ge=0, le=20)
     rt.done()
     st = top.table("simulation", {})
     sim_n = st.int("n_stances", 4, ge=2, le=20)
@@ -655,7 +675,7 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
                  "trials": [{"recording": t.recording, "speed_m_per_s": t.speed, "touchdown": t.touchdown,
                              "blade_K_scale": t.blade_K_scale} for t in twins]},
         "reconstruction": {"forms": list(forms), "quadratic_features": list(feats), "map_recording": map_rec, "cutoff_hz": cutoff,
-                           "ridge": ridge},
+                           "ridge": ridge, "blend_frames": blend},
         "simulation": {"n_stances": sim_n, "max_ik_rms_mm": max_rms},
         "blades": [{"name": b.name, "K": b.K, "D": b.D, "label": b.label, "base": b.base} for b in blades],
     }
@@ -664,7 +684,7 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
     if subject.prosthetic_side is None:
         raise top.error("subject.prosthetic_side", "the whole-body study needs an amputee subject", "none")
     return WholeBodyStudy(name, description, subject, tuple(twins), tuple(forms), tuple(feats), map_rec, cutoff, sim_n,
-                          max_rms, tuple(blades), top.file, resolved, ridge=ridge)
+                          max_rms, tuple(blades), top.file, resolved, ridge=ridge, blend_frames=blend)
 
 
 def _num(x) -> float | None:
@@ -697,8 +717,6 @@ def step_sampling_bound_pct_bw(trial, t_frames_s: np.ndarray) -> np.ndarray:
     filter: the noise-free check), so it is exact for the stencil in use; it is zero on frames
     whose stencil does not reach a step.
     """
-    from .kinematics import differentiate_samples
-
     cfg = trial.settings
     h, dta = 1.0 / cfg.marker_rate_hz, 1.0 / cfg.force_rate_hz
     weight = trial.biped.mass_kg * GRAVITY_M_PER_S2
@@ -755,15 +773,19 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         [mean, max] of the IK model's COM from the SLIP's, ``ik_rms_mm`` [mean, max],
         ``outside_training_fraction``, ``ik_success``, ``ik_failed_frames``, ``step_lengths_m``
         of the simulated SLIP, ``stance_frames_left_out`` (fraction of prosthetic stance frames
-        whose IK residual exceeds ``max_ik_rms_mm``; the hip and bending results skip them).
+        whose IK residual exceeds ``max_ik_rms_mm``; the hip and bending results skip them);
+        for a blade that a twin wore, ``hip_vs_twin_n_m`` {twin, twin_peak_extensor,
+        twin_peak_flexor, rms_difference, rms_difference_10_90pct}: the simulated stance
+        profile against the one from that twin's plates and IK.
     success : bool
         False if any Ipopt solve (identification, reconstruction) or IK failed, a blade had
         frames left out, or a noise-free twin failed the residual check.
 
-    Files: ``twin_<name>.c3d``; ``twins/<name>.npz`` (IK residual, plate ID residual, hip torque
-    and bending per frame, COM, plates, markers); ``marker_error.csv`` (per-marker stance mean
-    and maximum per form); ``blades/<name>.npz``; figures ``fig7_hip_torque.png``,
-    ``fig5_blade_bending.png``, ``marker_error.png``, ``ik_residual.png``.
+    Files: ``twin_<name>.c3d``; ``twins/<name>.npz`` (IK residual, plate ID residual, hip
+    torque and bending per frame, COM; the markers and plates are in the C3D);
+    ``marker_error.csv`` (per-marker stance mean and maximum per form); ``blades/<name>.npz``;
+    figures ``fig7_hip_torque.png``, ``fig5_blade_bending.png``, ``marker_error.png``,
+    ``ik_residual.png``.
     messages : [str]
     """
     t0 = time.perf_counter()
@@ -836,7 +858,7 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         summary["twins"][name] = entry
         out.write_npz(f"twins/{name}.npz", t_s=an.t_s, ik_rms_mm=an.ik_rms_mm, residual_pct_bw=an.residual_pct_bw,
                       hip_torque_n_m=an.hip_torque_n_m, bending_n_m=an.bending_n_m, stance_leg=an.stance_leg.astype(str),
-                      com_m=trial.com_m, plate_force_n=trial.plate_force_n, markers_m=trial.markers_m)
+                      com_m=trial.com_m)  # markers and plates are in the twin's C3D
         if trial.contact_slip_mm > 10:
             summary["messages"].append(f"twin {name}: the contact site misses the COP by up to "
                                        f"{trial.contact_slip_mm:.0f} mm (the SLIP's steps are out of the pattern's reach)")
@@ -878,13 +900,15 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
                                 "success": fit.success}
         ok &= fit.success
     runs = []
+    references: dict[str, np.ndarray] = {}
     for blade in study.blades:
         rec = blade.base or study.map_recording
         base = twins[rec]
         fit, inputs, markers = maps[rec]
         progress(f"blade {blade.name}: SLIP on the {rec} twin's legs, reconstruction ({form}), IK, ID")
         run = simulate_blade(blade, base.biped, base.human, fit, inputs, markers,
-                             settings=base.settings, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz)
+                             settings=base.settings, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz,
+                             blend_frames=study.blend_frames)
         runs.append(run)
         # Frames whose reconstructed markers no rigid body fits are not a motion: left out.
         good = run.ik_rms_mm <= study.max_ik_rms_mm
@@ -913,6 +937,17 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "ik_failed_frames": run.ik_failed_frames,
             "step_lengths_m": list(run.step_lengths_m), "stance_frames_left_out": left_out}
         ok &= run.ik_success and left_out == 0.0
+        # The blade a twin wore: its hip torque from the twin's plates and IK is the reference.
+        same = [n for n, tr in twins.items() if tr.settings.recording == rec
+                and abs(tr.biped.prosthetic.K - blade.K) <= 1e-9 * blade.K and abs(tr.biped.prosthetic.D - blade.D) <= 1e-9 * max(blade.D, 1.0)]
+        if same:
+            ref = stance_profile(analyses[same[0]].hip_torque_n_m, analyses[same[0]].stance_leg)
+            references[blade.label] = ref
+            d = hip - ref
+            mid = slice(5, 46)  # 10-90 % of stance on the 51-point profile
+            summary["blades"][blade.name]["hip_vs_twin_n_m"] = {
+                "twin": same[0], "twin_peak_extensor": _num(np.nanmax(ref)), "twin_peak_flexor": _num(-np.nanmin(ref)),
+                "rms_difference": _num(np.sqrt(np.nanmean(d**2))), "rms_difference_10_90pct": _num(np.sqrt(np.nanmean(d[mid] ** 2)))}
         out.write_npz(f"blades/{blade.name}.npz", t_s=run.t_s, hip_torque_n_m=run.hip_torque_n_m,
                       bending_n_m=run.bending_n_m, residual_pct_bw=run.residual_pct_bw, ik_rms_mm=run.ik_rms_mm,
                       stance_leg=run.stance_leg.astype(str), q=run.q)
@@ -923,13 +958,14 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
     for rec in dict.fromkeys(b.base or study.map_recording for b in study.blades):
         # The digital human of each base recording, for other tools (Pinocchio, ROS, OpenSim importers).
         out.write_text(f"exports/human_{rec}.urdf", twins[rec].human.urdf)
-    _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm)
+    _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm, references)
     summary["success"] = bool(ok)
     summary["elapsed_s"] = time.perf_counter() - t0
     return summary
 
 
-def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel, max_rms_mm: float) -> None:
+def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel, max_rms_mm: float,
+             references: dict[str, np.ndarray]) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -939,7 +975,11 @@ def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel, ma
     fig, ax = plt.subplots(figsize=(6, 4))
     for run in runs:
         good = run.ik_rms_mm <= max_rms_mm
-        ax.plot(u, stance_profile(np.where(good, run.hip_torque_n_m, np.nan), run.stance_leg), label=f"{run.blade.label} (K {run.blade.K / 1e3:.1f} kN/m)")
+        line, = ax.plot(u, stance_profile(np.where(good, run.hip_torque_n_m, np.nan), run.stance_leg),
+                        label=f"{run.blade.label} (K {run.blade.K / 1e3:.1f} kN/m)")
+        if run.blade.label in references:
+            ax.plot(u, references[run.blade.label], "--", color=line.get_color(), lw=1,
+                    label=f"{run.blade.label}: its twin's plates and IK")
     ax.set(xlabel="prosthetic stance (%)", ylabel="hip torque, blade side (N m, extensor +)", title="Hip torque over stance (Fig. 7)")
     ax.legend(fontsize=8)
     out.save_figure(fig, "fig7_hip_torque.png")

@@ -28,6 +28,7 @@ from rspopt.reconstruct import (
     fit_marker_map,
     marker_errors,
     reconstruct,
+    smootherstep,
 )
 from rspopt.simulate import InitialState, SimulationSettings, simulate_sprint
 
@@ -487,3 +488,27 @@ def test_real_running_trial():
     out = reconstruct(quad.map, sub, contact=contact)
     anchor = sub.cop_m + np.asarray(contact.points[0].offset_m)
     assert np.linalg.norm(out.markers_m[:, labels.index("RForeFoot")] - anchor, axis=1).max() <= 0.02 + 1e-12
+
+
+def test_blending_removes_the_jump_at_phase_switches(training, fits):
+    # Each phase's map ends where its phase does, so the markers jump at a switch; blending the
+    # two maps over frames either side makes the step no larger than the motion's own.
+    inputs, markers = training
+    quad = fits["quadratic"].map
+    hard = np.asarray(reconstruct(quad, inputs).markers_m)
+    soft = np.asarray(reconstruct(quad, inputs, blend_frames=3).markers_m)
+    ph = np.array(inputs.phase)
+    switch = np.flatnonzero(ph[1:] != ph[:-1])
+    step = lambda p: np.linalg.norm(p[1:] - p[:-1], axis=2).max(axis=1)  # largest marker step per frame
+    true_step = step(markers)
+    excess_hard = (step(hard) - true_step)[switch].max()
+    excess_soft = (step(soft) - true_step)[switch].max()
+    assert excess_soft < 0.5 * excess_hard
+    # Away from the switches nothing changes, and a switch's frames stay between the two maps.
+    far = np.ones(len(ph), bool)
+    for k in switch:
+        far[max(0, k - 2): k + 4] = False
+    assert np.array_equal(hard[far], soft[far])
+    assert smootherstep(0.0) == 0.0 and smootherstep(1.0) == 1.0 and smootherstep(0.5) == pytest.approx(0.5)
+    with pytest.raises(InputError):
+        reconstruct(quad, inputs, blend_frames=-1)
