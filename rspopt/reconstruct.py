@@ -44,7 +44,8 @@ Conventions (stated, because the paper leaves them open)
   with a small ridge penalty on the non-constant terms (``ridge``, relative to unit-variance
   features) that keeps it unique when the SLIP state of a phase lies close to a curve.
 * **Contact constraint.** :class:`ContactConstraint` pins chosen markers (the blade tip, the
-  toe) to the COP (plus a fixed offset) within ``tolerance_m`` in stance. It is applied as a
+  toe) to the COP (plus an offset, fixed or following the marker's mean course over a contact)
+  within ``tolerance_m`` in stance. It is applied as a
   projection: the closed-form solution of ``min |p - p_map|^2  s.t. |p - anchor| <= tol``
   per frame and marker, so markers that already satisfy it are left untouched.
 
@@ -90,6 +91,7 @@ __all__ = [
     "cross_validate",
     "reconstruct",
     "smootherstep",
+    "quadratic_terms",
     "marker_errors",
 ]
 
@@ -965,8 +967,7 @@ def fit_marker_map(
             f"no frames in this phase (present: {', '.join(inputs.phase_names())})",
             file=where, field="phases", value=missing[0],
         )
-    p_dim = inputs.dim * len(blocks)
-    need = 3 if form == "paper" else 1 + p_dim + p_dim * (p_dim + 1) // 2
+    need = 3 if form == "paper" else quadratic_terms(inputs.dim, blocks)
     maps, solves = [], []
     used = np.zeros(inputs.n_frames, dtype=bool)
     for ph in wanted:
@@ -1097,11 +1098,38 @@ class ContactPoint:
         Marker name.
     offset_m:
         Fixed offset of the marker from the COP in that stance, m (zero: at the COP).
+    offset_profile_m:
+        Offsets at evenly spaced fractions 0, ..., 1 of each contact (its progress from the
+        first to the last frame of the stance), m; ``None`` holds ``offset_m`` throughout. A
+        foot or blade rolls over its contact point, so a marker on it moves relative to the
+        COP during a stance (by up to 6 cm at the blade tip of the digital twin).
     """
 
     phase: str
     marker: str
     offset_m: tuple[float, ...]
+    offset_profile_m: tuple[tuple[float, ...], ...] | None = None
+
+    def anchors(self, inputs: "SlipInputs", mask: np.ndarray) -> np.ndarray:
+        """``(n_mask, d)`` where the marker belongs on the frames of ``mask``, m."""
+        if self.offset_profile_m is None:
+            return inputs.cop_m[mask] + np.asarray(self.offset_m)
+        prof = np.asarray(self.offset_profile_m, dtype=float)
+        u = _contact_progress(mask, inputs.t_s)[mask]
+        grid = np.linspace(0.0, 1.0, len(prof))
+        return inputs.cop_m[mask] + np.column_stack([np.interp(u, grid, prof[:, j]) for j in range(prof.shape[1])])
+
+
+def _contact_progress(mask: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+    """``(n,)`` 0 at the first and 1 at the last frame of each run of ``mask`` (0 elsewhere)."""
+    u = np.zeros(len(mask))
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return u
+    for run in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1):
+        span = t_s[run[-1]] - t_s[run[0]]
+        u[run] = (t_s[run] - t_s[run[0]]) / span if span > 0 else 0.0
+    return u
 
 
 @dataclass(frozen=True)
@@ -1143,23 +1171,38 @@ class ContactConstraint:
         marker_names: Sequence[str],
         contact_markers: Mapping[str, Sequence[str]],
         tolerance_m: float = 1e-3,
+        profile_points: int | None = 21,
     ) -> "ContactConstraint":
-        """Offsets from the COP measured as the mean over each stance phase's frames.
+        """Offsets from the COP measured on data: their mean and, with ``profile_points``, their
+        mean course over a contact (each stance of the phase resampled on its progress 0..1).
 
         For markers that sit above or beside the contact point (a shoe marker ~2 cm above the
-        floor); the constraint then holds them at that mean offset.
+        floor, a marker on a blade that rolls over its tip); the constraint then holds them at
+        that offset (the profile's, when there is one).
         """
         markers, names = _check_markers(markers_m, marker_names, inputs)
+        if profile_points is not None and not (isinstance(profile_points, int) and profile_points >= 2):
+            raise InputError("must be an integer >= 2 or None", field="profile_points", value=profile_points)
         pts = []
         for ph, mks in contact_markers.items():
             mask = inputs.phase_mask(ph)
             if not mask.any():
                 raise InputError("no frames in this phase", field="contact_markers", value=ph)
+            idx = np.flatnonzero(mask)
+            runs = [r for r in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1) if len(r) >= 2]
             for mk in mks:
                 if mk not in names:
                     raise InputError("unknown marker", field=f"contact_markers.{ph}", value=mk)
-                off = (markers[mask, names.index(mk)] - inputs.cop_m[mask]).mean(axis=0)
-                pts.append(ContactPoint(ph, mk, tuple(float(v) for v in off)))
+                rel = markers[:, names.index(mk)] - inputs.cop_m
+                off = rel[mask].mean(axis=0)
+                profile = None
+                if profile_points is not None and runs:
+                    grid = np.linspace(0.0, 1.0, profile_points)
+                    u = _contact_progress(mask, inputs.t_s)
+                    per_run = [np.column_stack([np.interp(grid, u[r], rel[r, j]) for j in range(rel.shape[1])])
+                               for r in runs]
+                    profile = tuple(tuple(float(v) for v in row) for row in np.mean(per_run, axis=0))
+                pts.append(ContactPoint(ph, mk, tuple(float(v) for v in off), profile))
         return cls(tuple(pts), tolerance_m)
 
 
@@ -1195,6 +1238,13 @@ class ReconstructedMotion:
     max_contact_distance_m: float
     max_correction_m: float
     outside_training_fraction: float
+
+
+def quadratic_terms(dim: int, features: Sequence[str]) -> int:
+    """Coefficients per marker coordinate of the general quadratic form (and so the fewest
+    frames a phase needs): ``1 + p + p (p + 1) / 2`` with ``p = dim x len(features)``."""
+    p = dim * len(tuple(features))
+    return 1 + p + p * (p + 1) // 2
 
 
 def smootherstep(u: np.ndarray | float) -> np.ndarray | float:
@@ -1279,7 +1329,8 @@ def reconstruct(
         for cp in contact.points:
             if cp.marker not in names:
                 raise InputError("unknown marker", field="contact.points.marker", value=cp.marker)
-            if len(cp.offset_m) != marker_map.dim:
+            if len(cp.offset_m) != marker_map.dim or (
+                    cp.offset_profile_m is not None and any(len(r) != marker_map.dim for r in cp.offset_profile_m)):
                 raise InputError(
                     f"offset must have {marker_map.dim} components",
                     field="contact.points.offset_m", value=cp.offset_m,
@@ -1288,7 +1339,7 @@ def reconstruct(
             if not mask.any():
                 continue
             i = names.index(cp.marker)
-            anchor = inputs.cop_m[mask] + np.asarray(cp.offset_m)
+            anchor = cp.anchors(inputs, mask)
             r = pos[mask, i] - anchor
             dist = np.linalg.norm(r, axis=1)
             shrink = np.minimum(1.0, contact.tolerance_m / np.maximum(dist, 1e-300))

@@ -1182,8 +1182,8 @@ def wholebody_sections(data: RunData) -> list[Section]:
         if isinstance(v, Mapping):
             bullets.append(
                 f"Check against the twin that wore it ({b.get('label', name)}): peak hip extensor "
-                f"{fmt(b.get('peak_hip_extensor_n_m'), 0)} N m simulated, {fmt(v.get('twin_peak_extensor'), 0)} N m from "
-                f"the twin's plates and IK; the stance profiles differ by {fmt(v.get('rms_difference_10_90pct'), 0)} N m "
+                f"{fmt(b.get('peak_hip_extensor_n_m'), 0)} N m simulated, {fmt(v.get('twin_peak_extensor'), 0)} N m the "
+                f"twin's known torque; the stance profiles differ by {fmt(v.get('rms_difference_10_90pct'), 0)} N m "
                 f"RMS over 10-90 % of stance and {fmt(v.get('rms_difference'), 0)} N m over all of it (peak flexor "
                 f"{fmt(b.get('peak_hip_flexor_n_m'), 0)} vs {fmt(v.get('twin_peak_flexor'), 0)} N m: the ends of stance are "
                 f"the least reliable part).")
@@ -1203,7 +1203,7 @@ def wholebody_sections(data: RunData) -> list[Section]:
             caption="Simulated blades, whole body reconstructed from the SLIP"),)))
     figs = [Figure(f, c) for f, c in (
         ("fig7_hip_torque.png", "Hip torque on the blade side over prosthetic stance (the paper's Fig. 7); dashed: "
-                                "from the plates and IK of the twin that wore the blade."),
+                                "the known torque of the twin that wore the blade."),
         ("fig5_blade_bending.png", "Bending moment at points along the blade (the paper's Fig. 5)."),
         ("marker_error.png", "Marker reconstruction error per marker (Eq. 2-3 maps)."),
         ("ik_residual.png", "Inverse kinematics marker residual per frame."),

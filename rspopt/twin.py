@@ -78,6 +78,7 @@ from scipy.interpolate import CubicSpline, PchipInterpolator
 from .dynamics import stance_terms
 from .errors import InputError, SolverFailure
 from .human import LAB_FROM_MODEL, BladeGeometry, HumanModel, Prosthesis, build_human
+from .inverse_dynamics import ExternalWrench, InverseDynamicsResult, contact_bodies, inverse_dynamics
 from .kinematics import Motion, align_com, body_trajectory, differentiate_motion
 from .params import GRAVITY_M_PER_S2, Biped, Subject, paper_subject, table1
 from .reconstruct import smootherstep
@@ -377,6 +378,15 @@ class TwinTrial:
         """Index of the analog sample at each marker frame."""
         ratio = int(round(self.settings.force_rate_hz / self.settings.marker_rate_hz))
         return np.arange(len(self.t_s)) * ratio
+
+    def true_inverse_dynamics(self) -> InverseDynamicsResult:
+        """The twin's known joint torques: RNEA on the true motion with the true plate wrenches
+        at the frames (:func:`rspopt.inverse_dynamics.inverse_dynamics`), no filter anywhere."""
+        k = self.frame_samples()
+        bodies = contact_bodies(self.human, "prosthetic") + contact_bodies(self.human, "intact")
+        wrenches = [ExternalWrench(self.plate_force_true_n[k, i], np.nan_to_num(self.plate_cop_m[k, i]), bodies,
+                                   label=f"plate {i + 1}") for i in range(self.plate_force_true_n.shape[1])]
+        return inverse_dynamics(self.human, self.motion, wrenches)
 
     def newton_residual_n(self, *, noisy: bool = True) -> np.ndarray:
         """``(n_frames, 3)`` summed plate force minus m (a_COM + g) of the model's motion, N.

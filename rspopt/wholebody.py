@@ -57,7 +57,7 @@ from .kinematics import (STENCIL_HALF_WIDTH, IKSettings, align_com, body_traject
                          differentiate_samples, solve_ik)
 from .measured import ComFromForce, ForceData, read_c3d, stances_from_trial
 from .params import GRAVITY_M_PER_S2, Biped, Subject, table1
-from .reconstruct import ContactConstraint, SlipInputs, fit_marker_map, reconstruct
+from .reconstruct import ContactConstraint, SlipInputs, fit_marker_map, quadratic_terms, reconstruct
 from .tomlcheck import Table
 from .twin import REGULATED_APEX_M, TwinNoise, TwinSettings, make_twin, slip_samples, slip_sprint, write_twin_c3d
 
@@ -70,6 +70,7 @@ __all__ = [
     "WholeBodyStudy",
     "analyse_trial",
     "sagittal_inputs",
+    "split_flights",
     "plate_wrenches",
     "simulate_blade",
     "stance_profile",
@@ -230,8 +231,11 @@ def analyse_trial(
     inputs = sagittal_inputs(raw)
     # Eq. 3 is per axis, (alpha (COM_j - COP_j) + beta)^2: its lateral axis needs the lateral
     # state as measured; the general quadratic uses the sagittal SLIP state (sagittal_inputs).
-    fits = {f: fit_marker_map(pos[inputs.frame], raw if f == "paper" else inputs, marker_names=human.markers.names,
-                              form=f, features=features)
+    # The paper's form keeps the paper's phases (a stance and a flight per leg); the general
+    # quadratic splits each flight at its apex where the trial has the frames for it.
+    fits = {f: fit_marker_map(pos[inputs.frame], raw if f == "paper" else
+                              split_flights(inputs, min_phase_frames=quadratic_terms(inputs.dim, features)),
+                              marker_names=human.markers.names, form=f, features=features)
             for f in forms}
     bodies = contact_bodies(human, "prosthetic") + contact_bodies(human, "intact")
     wrenches = plate_wrenches(forces, at, dt, bodies, mass_kg=human.total_mass_kg, cutoff_hz=cutoff_hz,
@@ -322,6 +326,58 @@ def plate_wrenches(
         free_moment = moment - np.cross(point, force)
         out.append(ExternalWrench(force, point, bodies, free_moment, label=f"plate {lab}", threshold_n=1e-9))
     return out
+
+
+def split_flights(inputs: SlipInputs, *, min_frames: int = 6, min_phase_frames: int = 0,
+                  phases: Sequence[str] | None = None) -> SlipInputs:
+    """Each flight phase split at its apex: ``"flight:L:rise"`` up to the highest COM frame of
+    that flight, ``"flight:L:fall"`` after it (lab frame, y up).
+
+    A swing leg travels a metre and more relative to the COM in one flight; one quadratic in the
+    SLIP state over the whole flight fitted its ends worst (3.5 mm mean, up to 9 mm next to a
+    contact). The apex is an event of the SLIP itself, so a simulated motion splits the same
+    way.
+
+    Parameters
+    ----------
+    inputs:
+        The SLIP state per frame; a run of a phase ends at a label change or a time gap (the
+        joint inputs of several trials).
+    min_frames:
+        A half of fewer frames (a flight cut by the record's start or end) joins the other
+        half's label.
+    min_phase_frames:
+        A flight label is left whole when either of its halves would have fewer frames in all
+        (a map needs as many frames per phase as it has coefficients).
+    phases:
+        Split only the labels whose two halves are among these (a fitted map's phases).
+    """
+    phase = list(inputs.phase)
+    n = len(phase)
+    dt = np.diff(inputs.t_s)
+    gap = dt > 1.5 * float(np.median(dt)) if n > 2 else np.zeros(max(n - 1, 0), bool)
+    k = 0
+    while k < n:
+        j = k
+        while j + 1 < n and phase[j + 1] == phase[k] and not gap[j]:
+            j += 1
+        if phase[k].startswith("flight:") and j > k:
+            top = k + int(np.argmax(inputs.com_m[k:j + 1, 1]))
+            if top - k + 1 < min_frames:
+                top = k - 1
+            elif j - top < min_frames:
+                top = j
+            base = phase[k]
+            for i in range(k, j + 1):
+                phase[i] = f"{base}:{'rise' if i <= top else 'fall'}"
+        k = j + 1
+    for base in {p for p in inputs.phase if p.startswith("flight:")}:
+        halves = (f"{base}:rise", f"{base}:fall")
+        counts = [phase.count(h) for h in halves]
+        if min(counts) < min_phase_frames or (phases is not None and not set(halves) <= set(phases)):
+            phase = [base if p in halves else p for p in phase]
+    return SlipInputs(inputs.t_s, inputs.com_m, inputs.cop_m, inputs.com_velocity_m_per_s, tuple(phase),
+                      inputs.in_stance, inputs.frame, inputs.source)
 
 
 def sagittal_inputs(inputs: SlipInputs, reference: SlipInputs | None = None) -> SlipInputs:
@@ -477,7 +533,7 @@ def simulate_blade(
                                       source=f"SLIP {blade.name}")
     # The planar SLIP has no lateral state: its lateral COM - COP is the training data's in each
     # phase (see sagittal_inputs).
-    inputs = sagittal_inputs(inputs, twin_inputs)
+    inputs = sagittal_inputs(split_flights(inputs, phases=fit.map.phase_names()), twin_inputs)
     contact = ContactConstraint.from_data(twin_markers_m, twin_inputs, marker_names=fit.map.marker_names,
                                           contact_markers=CONTACT_MARKERS)
     rec = reconstruct(fit.map, inputs, contact=contact, blend_frames=blend_frames)
@@ -748,6 +804,9 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         (max |sum of plates - m (a_COM + g)| over frames, noise-free, N),
         ``newton_residual_noisy_sd_n`` (per axis, N), ``contact_slip_mm``, ``identified`` {leg:
         {L0, K, D, status}}, ``K_relative_error`` {leg}, ``ik_rms_mm`` [mean, max],
+        ``peak_hip_extensor_n_m`` (stance mean profile from the recorded plates and IK),
+        ``true_peak_hip_extensor_n_m``, ``true_peak_hip_flexor_n_m`` (the twin's known torque:
+        :meth:`rspopt.twin.TwinTrial.true_inverse_dynamics`), ``recorded_hip_vs_truth_rms_n_m``,
         ``residual_pct_bw`` [mean over stance, max over stance frames away from touchdowns]
         (recorded plates, IK of the noisy markers, the study's filter; plates processed like the
         kinematics, :func:`plate_wrenches`). For the twins wearing a recording's own blade also
@@ -776,7 +835,7 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         whose IK residual exceeds ``max_ik_rms_mm``; the hip and bending results skip them);
         for a blade that a twin wore, ``hip_vs_twin_n_m`` {twin, twin_peak_extensor,
         twin_peak_flexor, rms_difference, rms_difference_10_90pct}: the simulated stance
-        profile against the one from that twin's plates and IK.
+        profile against that twin's known one.
     success : bool
         False if any Ipopt solve (identification, reconstruction) or IK failed, a blade had
         frames left out, or a noise-free twin failed the residual check.
@@ -793,6 +852,7 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
                      "paper_reconstruction_mm": {"mean": 4.32, "sd": 1.76, "max_min": 2.20, "max_max": 30.2}}
     ok = True
     analyses: dict[str, TrialAnalysis] = {}
+    true_hip: dict[str, np.ndarray] = {}  # the twins' known hip torque over prosthetic stance
     twins = {}
     for cfg in study.twins:
         name = cfg.name
@@ -805,9 +865,15 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         an = analyse_trial(c3d, trial.human, cutoff_hz=study.cutoff_hz, features=study.features,
                            forms=study.forms if name == study.map_recording else (), plate_threshold_n=threshold)
         analyses[name] = an
+        true_hip[name] = stance_profile(trial.true_inverse_dynamics().hip_torque("prosthetic")[:, 0], trial.stance_leg)
         truth = {"prosthetic": trial.biped.prosthetic, "intact": trial.biped.intact}
         ident = {leg: {"L0": f.L0, "K": f.K, "D": f.D, "status": f.status} for leg, f in an.legs.items()}
         ok &= all(f.success for f in an.legs.values()) and an.ik_success
+        for leg, f in an.legs.items():
+            if not f.success:
+                summary["messages"].append(f"twin {name}: identification of the {leg} leg did not converge ({f.status})")
+        if not an.ik_success:
+            summary["messages"].append(f"twin {name}: inverse kinematics did not converge on every frame")
         stance = an.stance_leg != ""
         entry = {
             "c3d": c3d.name, "blade_K": trial.biped.prosthetic.K, "mean_speed_m_per_s": trial.mean_speed_m_per_s,
@@ -820,9 +886,13 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "ik_rms_mm": [float(np.mean(an.ik_rms_mm)), float(np.max(an.ik_rms_mm))],
             "residual_pct_bw": [float(np.mean(an.residual_pct_bw[stance])),
                                 float(np.max(an.residual_pct_bw[away_from_touchdowns(an.stance_leg)]))],
-            # Hip torque from the twin's own plates and IK: what the simulated blade on this
-            # twin's legs should come close to.
+            # Hip torque over prosthetic stance from the twin's recorded plates and IK, and the
+            # twin's known one (its true motion and forces, no filter).
             "peak_hip_extensor_n_m": _num(np.nanmax(stance_profile(an.hip_torque_n_m, an.stance_leg))),
+            "true_peak_hip_extensor_n_m": _num(np.nanmax(true_hip[name])),
+            "true_peak_hip_flexor_n_m": _num(-np.nanmin(true_hip[name])),
+            "recorded_hip_vs_truth_rms_n_m": _num(np.sqrt(np.nanmean(
+                (stance_profile(an.hip_torque_n_m, an.stance_leg) - true_hip[name]) ** 2))),
         }
         if cfg.blade_K_scale == 1.0:
             # The issue's check: the same pipeline on the noise-free file (no filter: there is
@@ -870,6 +940,9 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "stance_error_mm": [e.mean_mm, e.sd_mm], "per_marker_max_mm": {"min": [lo_n, lo_v], "max": [hi_n, hi_v]},
             "statuses": [s.status for s in fit.solves], "success": fit.success}
         ok &= fit.success
+        if not fit.success:
+            bad = [f"{st.phase} ({st.status})" for st in fit.solves if not st.success]
+            summary["messages"].append(f"reconstruction, {form} form: not converged on " + ", ".join(bad))
     if an.fits:
         columns = {"marker": list(an.fits[next(iter(an.fits))].stance_errors.marker_names)}
         for form, fit in an.fits.items():
@@ -886,6 +959,8 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         members = [n for n, tr in twins.items() if tr.settings.recording == rec]
         progress(f"map {rec}: {form} form on {', '.join(members)}")
         inputs, markers = _joint_inputs([analyses[n] for n in members])
+        if form == "quadratic":
+            inputs = split_flights(inputs, min_phase_frames=quadratic_terms(inputs.dim, study.features))
         # A regulated twin repeats one stride, so each twin is one curve in the SLIP state space
         # and the quadratic is poorly determined across them: with the default ridge (1e-6) the
         # map fitted its training data to 1.9 mm but put the markers of the recording's own
@@ -899,6 +974,8 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         summary["maps"][rec] = {"form": form, "trained_on": members, "stance_error_mm": [e.mean_mm, e.sd_mm],
                                 "success": fit.success}
         ok &= fit.success
+        if not fit.success:
+            summary["messages"].append(f"map {rec}: the {form} fit did not converge on every phase")
     runs = []
     references: dict[str, np.ndarray] = {}
     for blade in study.blades:
@@ -937,11 +1014,11 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
             "ik_failed_frames": run.ik_failed_frames,
             "step_lengths_m": list(run.step_lengths_m), "stance_frames_left_out": left_out}
         ok &= run.ik_success and left_out == 0.0
-        # The blade a twin wore: its hip torque from the twin's plates and IK is the reference.
+        # The blade a twin wore: that twin's known hip torque is the reference.
         same = [n for n, tr in twins.items() if tr.settings.recording == rec
                 and abs(tr.biped.prosthetic.K - blade.K) <= 1e-9 * blade.K and abs(tr.biped.prosthetic.D - blade.D) <= 1e-9 * max(blade.D, 1.0)]
         if same:
-            ref = stance_profile(analyses[same[0]].hip_torque_n_m, analyses[same[0]].stance_leg)
+            ref = true_hip[same[0]]
             references[blade.label] = ref
             d = hip - ref
             mid = slice(5, 46)  # 10-90 % of stance on the 51-point profile
@@ -979,7 +1056,7 @@ def _figures(out, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel, ma
                         label=f"{run.blade.label} (K {run.blade.K / 1e3:.1f} kN/m)")
         if run.blade.label in references:
             ax.plot(u, references[run.blade.label], "--", color=line.get_color(), lw=1,
-                    label=f"{run.blade.label}: its twin's plates and IK")
+                    label=f"{run.blade.label}: its twin's known torque")
     ax.set(xlabel="prosthetic stance (%)", ylabel="hip torque, blade side (N m, extensor +)", title="Hip torque over stance (Fig. 7)")
     ax.legend(fontsize=8)
     out.save_figure(fig, "fig7_hip_torque.png")

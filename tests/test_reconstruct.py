@@ -344,6 +344,20 @@ def test_contact_constraint_from_data_and_noop(training, fits):
     if out.max_correction_m == 0.0:
         np.testing.assert_array_equal(out.markers_m, free)
     assert out.max_contact_distance_m <= 0.05
+    # The profile over a contact follows a marker that moves relative to the COP (a point on
+    # the foot 10 cm behind the toe rolls with it); the mean offset alone does not.
+    j = NAMES.index(CONTACT["stance:prosthetic"][0])
+    rolled = markers.copy()
+    on = inputs.phase_mask("stance:prosthetic")
+    u = np.zeros(len(on))
+    for run in np.split(np.flatnonzero(on), np.flatnonzero(np.diff(np.flatnonzero(on)) > 1) + 1):
+        u[run] = np.linspace(0.0, 1.0, len(run))
+    rolled[on, j, 0] += 0.05 * (2 * u[on] - 1)  # +-5 cm over each stance
+    tight = dict(marker_names=NAMES, contact_markers={"stance:prosthetic": (NAMES[j],)}, tolerance_m=1e-3)
+    prof = ContactConstraint.from_data(rolled, inputs, **tight)
+    fixed = ContactConstraint.from_data(rolled, inputs, profile_points=None, **tight)
+    miss = [np.abs(c.points[0].anchors(inputs, on) - rolled[on, j]).max() for c in (prof, fixed)]
+    assert miss[0] < 0.01 < 0.04 < miss[1]
 
 
 def test_flight_cop_conventions():
@@ -486,8 +500,9 @@ def test_real_running_trial():
     contact = ContactConstraint.from_data(mk, sub, marker_names=labels,
                                           contact_markers={"stance:right": ("RForeFoot",)}, tolerance_m=0.02)
     out = reconstruct(quad.map, sub, contact=contact)
-    anchor = sub.cop_m + np.asarray(contact.points[0].offset_m)
-    assert np.linalg.norm(out.markers_m[:, labels.index("RForeFoot")] - anchor, axis=1).max() <= 0.02 + 1e-12
+    on = sub.phase_mask("stance:right")
+    anchor = contact.points[0].anchors(sub, on)
+    assert np.linalg.norm(out.markers_m[on, labels.index("RForeFoot")] - anchor, axis=1).max() <= 0.02 + 1e-12
 
 
 def test_blending_removes_the_jump_at_phase_switches(training, fits):

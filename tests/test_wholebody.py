@@ -12,14 +12,14 @@ import pytest
 
 from rspopt.errors import InputError
 from rspopt.kinematics import STENCIL_HALF_WIDTH
-from rspopt.inverse_dynamics import ExternalWrench, contact_bodies, inverse_dynamics
+from rspopt.inverse_dynamics import contact_bodies
 from rspopt.problem import parse_biped, parse_subject, read_toml
 from rspopt.runfolder import RunFolder
 from rspopt.tomlcheck import Table
 from rspopt.reconstruct import SlipInputs
 from rspopt.twin import TwinSettings, make_twin, twin_human, write_twin_c3d
 from rspopt.wholebody import (analyse_trial, away_from_touchdowns, parse_wholebody, plate_wrenches, run_wholebody,
-                              sagittal_inputs, step_sampling_bound_pct_bw)
+                              sagittal_inputs, split_flights, step_sampling_bound_pct_bw)
 
 REPO = Path(__file__).resolve().parents[1]
 PROBLEM = REPO / "problems" / "wholebody_sprinter.toml"
@@ -84,11 +84,7 @@ def test_plate_processing_is_exact_for_a_polynomial_force():
 
 def test_pinocchio_id_matches_the_twins_known_torques(twin, exact):
     # The twin's torques: RNEA on the true motion with the true plate wrenches.
-    k = twin.frame_samples()
-    bodies = contact_bodies(twin.human, "prosthetic") + contact_bodies(twin.human, "intact")
-    wrenches = [ExternalWrench(twin.plate_force_true_n[k, i], np.nan_to_num(twin.plate_cop_m[k, i]), bodies, label=f"p{i}")
-                for i in range(twin.plate_force_true_n.shape[1])]
-    truth = inverse_dynamics(twin.human, twin.motion, wrenches)
+    truth = twin.true_inverse_dynamics()
     assert truth.residual_force_pct_bw.max() < 1e-6  # the twin's force is m (a_COM + g) exactly
     away = away_from_touchdowns(exact.stance_leg)
     hip = truth.hip_torque("prosthetic")[:, 0]
@@ -210,10 +206,31 @@ def test_study_end_to_end(tmp_path):
         assert b["peak_hip_extensor_n_m"] is None or np.isfinite(b["peak_hip_extensor_n_m"])
         assert b["outside_training_fraction"] < 0.05 or b["base"] == "sprinter_1e90"
     assert s["blades"]["xtreme_K125"]["base"] == "xtreme"
+    # The blade a twin wore, simulated on that twin's legs, against the twin's known hip torque:
+    # 66 N m RMS over 10-90 % of stance with this 4-stance, one-twin map (16 N m on the shipped
+    # problem's five twins of 7 stances); a sign or frame error gives several hundred.
+    check = s["blades"]["sprinter_1e90"]["hip_vs_twin_n_m"]
+    assert check["twin"] == "sprinter_1e90" and check["rms_difference_10_90pct"] < 100.0
+    assert "hip_vs_twin_n_m" not in s["blades"]["xtreme_K125"]  # no twin wore it here
+    for tw in s["twins"].values():  # the lab pipeline's own estimate against the twin's truth
+        assert tw["recorded_hip_vs_truth_rms_n_m"] < 60.0
     # success is the conjunction of the checks it reports
     checks = [tw["noise_free"]["check"] for tw in s["twins"].values() if "noise_free" in tw]
     checks += [b["ik_success"] and b["stance_frames_left_out"] == 0 for b in s["blades"].values()]
     assert s["success"] <= all(checks)
+
+
+def test_flights_split_at_their_apex():
+    t = np.arange(12) * 0.01
+    y = np.r_[1.0, 1.01, 1.02, 1.03, 1.02, 1.0, 0.98, 0.96, 0.95, 0.96, 0.97, 0.98]
+    com = np.column_stack([t, y, 0 * t])
+    phase = ("flight:intact",) * 8 + ("stance:intact",) * 2 + ("flight:prosthetic",) * 2
+    inputs = SlipInputs(t, com, com, com, phase, np.array([False] * 8 + [True] * 2 + [False] * 2), np.arange(12))
+    out = split_flights(inputs, min_frames=2)
+    assert out.phase[:8] == ("flight:intact:rise",) * 4 + ("flight:intact:fall",) * 4
+    assert out.phase[8:10] == ("stance:intact",) * 2
+    assert out.phase[10:] == ("flight:prosthetic:rise",) * 2  # too short to split: one label
+    assert np.array_equal(out.com_m, inputs.com_m)
 
 
 def test_parser_names_duplicate_trials_and_unknown_bases():
