@@ -791,9 +791,11 @@ def simulate_regulated(
             x, err = (min(ok, key=lambda f: f[0][0]) if ok
                       else min(found, key=lambda f: f[1]))
         if err > tol:
-            raise SolverFailure("no root (least squares)", f"step {i + 1} ({leg} leg): no touchdown angle in [{angle_bounds_rad[0]:g}, "
-                                f"{angle_bounds_rad[1]:g}] rad and compression in [0, {max_precompression_m:g}] m "
-                                f"holds {speed_m_per_s:g} m/s and a {apex_height_m:g} m apex (miss {err:.2g})")
+            what = (f"holds {speed_m_per_s:g} m/s and a {apex_height_m:g} m apex (best miss {err:.2g})" if err < 10.0
+                    else f"gives a stance that lifts off again from a {apex_height_m:g} m apex (out of the legs' reach)")
+            raise SolverFailure("no root (least squares)", f"step {i + 1} ({leg} leg): no touchdown angle in "
+                                f"[{angle_bounds_rad[0]:g}, {angle_bounds_rad[1]:g}] rad and compression in "
+                                f"[0, {max_precompression_m:g}] m {what}")
         best = _Root(x)
         worst = max(worst, err)
         previous[leg] = best.x

@@ -854,10 +854,14 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
     analyses: dict[str, TrialAnalysis] = {}
     true_hip: dict[str, np.ndarray] = {}  # the twins' known hip torque over prosthetic stance
     twins = {}
-    for cfg in study.twins:
+    for i_trial, cfg in enumerate(study.twins):
         name = cfg.name
         progress(f"twin {name}: generating and writing C3D")
-        trial = make_twin(cfg, subject=study.subject)
+        try:
+            trial = make_twin(cfg, subject=study.subject)
+        except InputError as err:  # name the problem file's trial, not the settings object
+            raise InputError(err.reason, file=study.source, field=f"twin.trials[{i_trial}].{err.field.rsplit('.', 1)[-1]}",
+                             **({"value": err.value} if err.has_value else {})) from None
         twins[name] = trial
         c3d = write_twin_c3d(trial, out.path(f"twin_{name}.c3d"))
         progress(f"twin {name}: IK, identification, reconstruction fits, ID")

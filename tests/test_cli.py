@@ -115,3 +115,19 @@ def test_verbose_prints_ipopt_log_and_the_run_folder_keeps_it(tmp_path, capsys):
     assert "iter       objective" in err and "return status: Solve_Succeeded" in err
     log = (tmp_path / "r" / "paper_identify" / "ipopt.log").read_text()
     assert log.count("return status: Solve_Succeeded") == 2  # one Eq. 1 fit per leg
+
+
+def test_an_unreachable_twin_apex_names_the_trial(tmp_path, capsys):
+    # Found only when the twin is made (a regulated sprint that cannot hold the apex): still one
+    # line naming the file and the trial's field, and nothing left in the results folder.
+    text = (REPO / "problems" / "wholebody_sprinter.toml").read_text()
+    old = 'recording = "sprinter_1e90"\nspeed_m_per_s = 7.11          # mean speed over a stride, as measured\n'
+    assert old in text
+    problem = tmp_path / "wholebody_sprinter.toml"
+    problem.write_text(text.replace(old, old + "apex_height_m = 0.7\n", 1))
+    assert main(["solve", str(problem), "--results-dir", str(tmp_path / "res"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0, err
+    assert str(problem) in err and "twin.trials[0].apex_height_m = 0.7" in err and "out of the legs' reach" in err
+    res = tmp_path / "res"
+    assert not res.exists() or not any(res.iterdir())
