@@ -1186,7 +1186,10 @@ def wholebody_sections(data: RunData) -> list[Section]:
                 f"twin's known torque; the stance profiles differ by {fmt(v.get('rms_difference_10_90pct'), 0)} N m "
                 f"RMS over 10-90 % of stance and {fmt(v.get('rms_difference'), 0)} N m over all of it (peak flexor "
                 f"{fmt(b.get('peak_hip_flexor_n_m'), 0)} vs {fmt(v.get('twin_peak_flexor'), 0)} N m: the ends of stance are "
-                f"the least reliable part).")
+                f"the least reliable part). On the twin's true markers the same pipeline is "
+                f"{fmt(v.get('perfect_reconstruction_rms_difference'), 0)} N m RMS off (its filter; peak flexor "
+                f"{fmt(v.get('perfect_reconstruction_peak_flexor'), 0)} N m), so the marker map adds "
+                f"{fmt(v.get('map_rms_difference'), 0)} N m RMS.")
     for name, t in (s.get("twins") or {}).items():
         nf = t.get("noise_free") if isinstance(t, Mapping) else None
         if isinstance(nf, Mapping):

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -503,6 +503,7 @@ def simulate_blade(
     cutoff_hz: float | None = 20.0,
     ik_max_iterations: int = 1000,
     blend_frames: int = 3,
+    markers_m: np.ndarray | None = None,
 ) -> BladeRun:
     """Simulate the SLIP with ``blade`` on ``base``'s legs, reconstruct, run IK and ID.
 
@@ -512,7 +513,11 @@ def simulate_blade(
     and lasts ``n_stances`` stances, prosthetic leg first; the lateral COP of
     each leg is its mean in the training data and the lateral COM - COP the training data's mean
     in each phase (the planar SLIP has no lateral state); the COP constraint holds
-    :data:`CONTACT_MARKERS` at their mean twin offsets within 1 mm.
+    :data:`CONTACT_MARKERS` within 1 mm of their mean course over a stance in the twins.
+
+    ``markers_m`` (frames from the same start, at ``rate_hz``) replaces the reconstruction: with
+    the true markers of the twin that wore the blade, the run shows what a perfect
+    reconstruction would give through the same IK, filter and ID.
     """
     biped = base.with_blade(K=blade.K, D=blade.D)
     g = GRAVITY_M_PER_S2
@@ -537,6 +542,10 @@ def simulate_blade(
     contact = ContactConstraint.from_data(twin_markers_m, twin_inputs, marker_names=fit.map.marker_names,
                                           contact_markers=CONTACT_MARKERS)
     rec = reconstruct(fit.map, inputs, contact=contact, blend_frames=blend_frames)
+    if markers_m is not None:
+        if len(markers_m) < inputs.n_frames:
+            raise InputError(f"needs at least {inputs.n_frames} frames", field="markers_m", value=len(markers_m))
+        rec = replace(rec, markers_m=np.asarray(markers_m)[inputs.frame], outside_training_fraction=0.0)
     # Reconstructed markers are not a rigid body: Gauss-Newton on a least-squares problem with
     # a non-zero residual converges linearly, so a frame may need more than the 30 iterations
     # that suffice for measured markers; the convergence test itself is unchanged.
@@ -743,6 +752,11 @@ def parse_wholebody(top: Table, name: str, description: str, subject: Subject, b
                           max_rms, tuple(blades), top.file, resolved, ridge=ridge, blend_frames=blend)
 
 
+def _rms_difference(a: np.ndarray, b: np.ndarray, part: slice = slice(None)) -> float | None:
+    """RMS of ``a - b`` over ``part`` (NaN skipped), or None when nothing is left."""
+    return _num(np.sqrt(np.nanmean((a[part] - b[part]) ** 2)))
+
+
 def _num(x) -> float | None:
     x = float(x)
     return x if math.isfinite(x) else None
@@ -835,7 +849,9 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         whose IK residual exceeds ``max_ik_rms_mm``; the hip and bending results skip them);
         for a blade that a twin wore, ``hip_vs_twin_n_m`` {twin, twin_peak_extensor,
         twin_peak_flexor, rms_difference, rms_difference_10_90pct}: the simulated stance
-        profile against that twin's known one.
+        profile against that twin's known one; ``perfect_reconstruction_rms_difference`` and
+        ``perfect_reconstruction_peak_flexor``: the same pipeline on the twin's true markers
+        (the filter's share), ``map_rms_difference``: simulated against that (the map's share).
     success : bool
         False if any Ipopt solve (identification, reconstruction) or IK failed, a blade had
         frames left out, or a noise-free twin failed the residual check.
@@ -1024,11 +1040,20 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
         if same:
             ref = true_hip[same[0]]
             references[blade.label] = ref
-            d = hip - ref
+            # The same pipeline on the twin's true markers: what a perfect reconstruction gives
+            # through the same IK, filter and ID (splits the error into filter and map).
+            perfect = simulate_blade(blade, base.biped, base.human, fit, inputs, markers, settings=base.settings,
+                                     n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz,
+                                     blend_frames=study.blend_frames, markers_m=twins[same[0]].markers_true_m)
+            hip_perfect = stance_profile(perfect.hip_torque_n_m, perfect.stance_leg)
             mid = slice(5, 46)  # 10-90 % of stance on the 51-point profile
+            rms = _rms_difference
             summary["blades"][blade.name]["hip_vs_twin_n_m"] = {
                 "twin": same[0], "twin_peak_extensor": _num(np.nanmax(ref)), "twin_peak_flexor": _num(-np.nanmin(ref)),
-                "rms_difference": _num(np.sqrt(np.nanmean(d**2))), "rms_difference_10_90pct": _num(np.sqrt(np.nanmean(d[mid] ** 2)))}
+                "rms_difference": rms(hip, ref), "rms_difference_10_90pct": rms(hip, ref, mid),
+                "perfect_reconstruction_rms_difference": rms(hip_perfect, ref),
+                "perfect_reconstruction_peak_flexor": _num(-np.nanmin(hip_perfect)),
+                "map_rms_difference": rms(hip, hip_perfect)}
         out.write_npz(f"blades/{blade.name}.npz", t_s=run.t_s, hip_torque_n_m=run.hip_torque_n_m,
                       bending_n_m=run.bending_n_m, residual_pct_bw=run.residual_pct_bw, ik_rms_mm=run.ik_rms_mm,
                       stance_leg=run.stance_leg.astype(str), q=run.q)
