@@ -40,10 +40,23 @@ from typing import Any, Iterable, Mapping, Sequence
 from .errors import InputError
 from .runfolder import to_jsonable
 
-__all__ = ["PointRecord", "Catalogue", "read_points", "CATALOGUE_FILE"]
+__all__ = ["PointRecord", "Catalogue", "read_points", "CATALOGUE_FILE", "OBJECTIVE_LABELS", "DESIGN_FIGURES"]
 
 CATALOGUE_FILE = "catalogue.sqlite"
 """File name of the catalogue inside a study's run folder."""
+
+OBJECTIVE_LABELS = {
+    "forward": "100 m time of the first blade (s)",
+    "sprint_codesign": "100 m time (s)",
+    "codesign": "effort per metre (J/m)",
+}
+"""What a study point's objective is, by problem kind (figures and reports label it so)."""
+
+DESIGN_FIGURES = {
+    "codesign": (("K", "optimal blade K (N/m)"), ("D", "optimal blade D (N s/m)")),
+    "sprint_codesign": (("K_n_per_m", "optimal blade K (N/m)"), ("D_ns_per_m", "optimal blade D (N s/m)")),
+}
+"""Point figures that are the designed blade, by problem kind: ``(key, label)`` pairs."""
 
 _FIXED_COLUMNS = ("id", "parameters", "status", "objective", "figures", "error", "elapsed_s", "worker",
                   "finished_utc")

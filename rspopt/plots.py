@@ -122,6 +122,17 @@ def parameter_trend(
     return fig
 
 
+def study_scatter(x: Sequence[float], y: Sequence[float], values: Sequence[float], *, xlabel: str, ylabel: str,
+                  label: str, title: str = ""):
+    """Points at (x, y) coloured by ``values`` (a study over scattered parameters)."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    sc = ax.scatter(x, y, c=values, cmap="viridis", s=18)
+    fig.colorbar(sc, ax=ax, label=label)
+    ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
+    ax.grid(alpha=0.3)
+    return fig
+
+
 def force_fit(stances: Sequence, L0: float, K: float, D: float, *, title: str = "Eq. 1 force fit"):
     """Measured leg-axis force against the identified spring-damper (left: over leg length,
     right: over stance time), one line per stance."""

@@ -66,6 +66,7 @@ __all__ = [
     "forward_sections",
     "identify_sections",
     "generic_sections",
+    "study_sections",
     "comparison_table",
     "comparison_row_from_steps",
     "fmt",
@@ -1216,6 +1217,47 @@ def wholebody_sections(data: RunData) -> list[Section]:
     return sections + generic_sections(data)
 
 
+def study_sections(data: RunData) -> list[Section]:
+    """Sections of a ``[study]``: how many points came out, the best one, the best ten from the
+    catalogue (``catalogue.sqlite``, read with :func:`rspopt.catalogue.read_points`) and the
+    study figures (``study_*.png``)."""
+    from .catalogue import DESIGN_FIGURES, OBJECTIVE_LABELS, read_points
+
+    s = data.summary
+    kind = str(s.get("kind", ""))
+    spec = s.get("study") or {}
+    paths = [str(p) for p in spec.get("parameters") or []]
+    label = OBJECTIVE_LABELS.get(kind, "objective")
+    design = DESIGN_FIGURES.get(kind, ())
+    counts = s.get("counts") or {}
+    obj = s.get("objective") or {}
+    bullets = [f"{fmt(counts.get('ok', 0))} of {fmt(spec.get('n_points'))} points ok ("
+               + ", ".join(f"{k}: {fmt(v)}" for k, v in sorted(counts.items())) + f"); {spec.get('method', '?')} over "
+               + ", ".join(paths) + "."]
+    if obj.get("n"):
+        bullets.append(f"{label}: {fmt(obj.get('min'))} to {fmt(obj.get('max'))} (median {fmt(obj.get('p50'))}).")
+    best = s.get("best")
+    if isinstance(best, Mapping):
+        where = ", ".join(f"{k} = {fmt(v)}" for k, v in (best.get("parameters") or {}).items())
+        extra = "".join(f"; {lab} {fmt((best.get('figures') or {}).get(key))}" for key, lab in design)
+        bullets.append(f"Best point ({where}): {label} {fmt(best.get('objective'))}{extra}.")
+    sections = [Section("Findings", (Bullets(tuple(bullets)),))]
+    cat = data.run_dir / str(s.get("catalogue", "catalogue.sqlite"))
+    if cat.is_file():
+        ok = sorted((r for r in read_points(cat) if r.status == "ok" and r.objective is not None),
+                    key=lambda r: (r.objective, r.id))
+        rows = tuple((str(r.id), *(fmt(r.parameters.get(p)) for p in paths), fmt(r.objective),
+                      *(fmt(r.figures.get(key)) for key, _ in design)) for r in ok[:10])
+        if rows:
+            sections.append(Section("Best points", (Table(("point", *paths, label, *(lab for _, lab in design)), rows,
+                                                          caption=f"The {len(rows)} best of {len(ok)} ok points"),)))
+    figs = [Figure(f, f"Over the study: {lab}.") for f, lab in
+            [("study_objective.png", label)] + [(f"study_{key}.png", lab) for key, lab in design] if data.has_figure(f)]
+    if figs:
+        sections.append(Section("Figures", tuple(figs)))
+    return sections + generic_sections(data, skip=("best", "objective", "counts", "study"))
+
+
 RENDERERS: dict[str, Renderer] = {"forward": forward_sections, "identify": identify_sections,
                                   "codesign": codesign_sections, "sprint_codesign": sprint_codesign_sections,
                                   "wholebody": wholebody_sections}
@@ -1278,7 +1320,8 @@ def report_sections(data: RunData) -> list[Section]:
     then, collapsed: the problem as solved, the end of every ``*.log`` (solver logs), the list of
     files and the full summary."""
     kind = str(data.summary.get("kind", ""))
-    renderer = RENDERERS.get(kind)
+    # A [study] summarises many points of its kind: it has its own renderer.
+    renderer = study_sections if isinstance(data.summary.get("study"), Mapping) else RENDERERS.get(kind)
     sections = renderer(data) if renderer else generic_sections(data)
     placed = {p for sec in sections for p in _figures_in(sec.blocks)}
     rest = [f for f in data.figures if f not in placed]

@@ -69,7 +69,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .catalogue import CATALOGUE_FILE, Catalogue, PointRecord
+from .catalogue import CATALOGUE_FILE, DESIGN_FIGURES, OBJECTIVE_LABELS, Catalogue, PointRecord
 from .errors import InputError
 from .runfolder import RunFolder, read_summary, to_jsonable
 from .simulate import simulate_sprint
@@ -84,6 +84,7 @@ __all__ = [
     "PointOutcome",
     "PointEvaluator",
     "EVALUATORS",
+    "study_figures",
     "StudyProgress",
     "StudyRun",
     "parse_path",
@@ -1058,6 +1059,44 @@ class _StudyFolder(RunFolder):
         self._lock.close()
 
 
+def study_figures(out: RunFolder, kind: str, paths: Sequence[str], records: Sequence[PointRecord]) -> list[str]:
+    """``study_objective.png`` and, for a design kind, ``study_<figure>.png`` of the designed
+    blade (:data:`rspopt.catalogue.DESIGN_FIGURES`), over the study's parameters; the names
+    written.
+
+    Over the first parameter, one line per value of the second when it takes at most 8 values
+    (a grid); otherwise the first two parameters as axes, coloured by the quantity (scattered
+    designs: Latin hypercube, Monte Carlo). Only ``ok`` points are drawn.
+    """
+    from . import plots
+
+    ok = sorted((r for r in records if r.status == "ok" and r.objective is not None),
+                key=lambda r: tuple(float(r.parameters[p]) for p in paths))
+    if not ok:
+        return []
+    x_path, group_path = paths[0], (paths[1] if len(paths) > 1 else None)
+    groups = sorted({float(r.parameters[group_path]) for r in ok}) if group_path else [None]
+    scattered = group_path is not None and len(groups) > 8
+    quantities = [("objective", OBJECTIVE_LABELS.get(kind, "objective"), lambda r: r.objective)]
+    quantities += [(key, label, lambda r, key=key: r.figures.get(key)) for key, label in DESIGN_FIGURES.get(kind, ())]
+    written = []
+    for name, label, get in quantities:
+        vals = np.array([np.nan if get(r) is None else float(get(r)) for r in ok])
+        x = np.array([float(r.parameters[x_path]) for r in ok])
+        if scattered:
+            y = np.array([float(r.parameters[group_path]) for r in ok])
+            fig = plots.study_scatter(x, y, vals, xlabel=x_path, ylabel=group_path, label=label, title=label)
+        else:
+            series = {}
+            for gv in groups:
+                sel = np.ones(len(ok), bool) if gv is None else np.array([float(r.parameters[group_path]) == gv for r in ok])
+                series[f"{group_path} = {gv:g}" if gv is not None else "all points"] = (x[sel], vals[sel])
+            fig = plots.parameter_trend(series, xlabel=x_path, ylabel=label, title=f"{label} over the study")
+        out.save_figure(fig, f"study_{name}.png")
+        written.append(f"study_{name}.png")
+    return written
+
+
 def _summary(problem: ScaledProblem, records: Sequence[PointRecord], run: StudyRun) -> dict:
     counts: dict[str, int] = {}
     for r in records:
@@ -1140,6 +1179,7 @@ def solve_study(
                              evaluators=evaluators, trajectory_dir=out.dir / "trajectories",
                              progress_every_s=progress_every_s)
             records = cat.records()
+            study_figures(out, problem.kind, problem.spec.paths, records)
             summary = {"kind": problem.kind, "name": problem.name, "description": problem.description,
                        **_summary(problem, records, run), "wall_time_s": time.perf_counter() - t0}
             out.write_json("summary.json", summary)

@@ -341,6 +341,16 @@ def test_process_pool_study_publishes_a_complete_run_folder(tmp_path):
     resolved = tomllib.loads((run / "problem.toml").read_text())
     again = scale.parse_scaled(resolved, file=run / "problem.toml")
     assert [p.values for p in scale.expand_points(again.spec)] == [p.values for p in scale.expand_points(problem.spec)]
+    # The study's own figure and report: the best points come from the catalogue, best first.
+    assert (run / "study_objective.png").is_file() and not (run / "study_K.png").exists()  # forward: no design
+    from rspopt.report import build_report
+
+    md = build_report(run, formats=("md",)).markdown.read_text()
+    assert "## Best points" in md and "study_objective.png" in md
+    table = md[md.index("## Best points"):]
+    first_row = next(line for line in table.splitlines() if line.startswith(f"| {best.id} |"))
+    assert table.index(first_row) < min(table.index(f"| {r.id} |") for r in recs
+                                         if r.status == "ok" and r.id != best.id and f"| {r.id} |" in table)
 
 
 def test_dask_local_cluster_gives_identical_results(tmp_path):
@@ -534,3 +544,21 @@ def test_command_line_solves_and_resumes_a_study(tmp_path, capsys):
     assert main(["check", str(bad)]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "study.parameters[2].path = 'subject.mass'" in lines[0]
+
+
+def test_study_figures_of_a_scattered_design(tmp_path):
+    # A Latin hypercube over two parameters has no lines to draw: the two parameters become the
+    # axes, coloured by the quantity; a design kind also gets its blade's K and D.
+    from rspopt.catalogue import PointRecord
+    from rspopt.runfolder import RunFolder
+
+    rng = np.random.default_rng(0)
+    recs = [PointRecord(i, {"a": float(a), "b": float(b)}, "ok", float(a + b), {"K": 2e4 + a, "D": 10 * b})
+            for i, (a, b) in enumerate(rng.uniform(size=(20, 2)))]
+    recs.append(PointRecord(20, {"a": 0.5, "b": 0.5}, "not_converged"))
+    with RunFolder(tmp_path, "lhs") as out:
+        names = scale.study_figures(out, "codesign", ["a", "b"], recs)
+    assert names == ["study_objective.png", "study_K.png", "study_D.png"]
+    assert all((tmp_path / "lhs" / n).stat().st_size > 1000 for n in names)
+    with RunFolder(tmp_path, "none") as out:
+        assert scale.study_figures(out, "codesign", ["a"], recs[-1:]) == []  # nothing ok: no figure
