@@ -1120,13 +1120,16 @@ class ContactPoint:
         return inputs.cop_m[mask] + np.column_stack([np.interp(u, grid, prof[:, j]) for j in range(prof.shape[1])])
 
 
+def _runs(mask: np.ndarray) -> list[np.ndarray]:
+    """Indices of each run of consecutive True frames of ``mask``."""
+    idx = np.flatnonzero(mask)
+    return np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1) if idx.size else []
+
+
 def _contact_progress(mask: np.ndarray, t_s: np.ndarray) -> np.ndarray:
     """``(n,)`` 0 at the first and 1 at the last frame of each run of ``mask`` (0 elsewhere)."""
     u = np.zeros(len(mask))
-    idx = np.flatnonzero(mask)
-    if idx.size == 0:
-        return u
-    for run in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1):
+    for run in _runs(mask):
         span = t_s[run[-1]] - t_s[run[0]]
         u[run] = (t_s[run] - t_s[run[0]]) / span if span > 0 else 0.0
     return u
@@ -1188,8 +1191,7 @@ class ContactConstraint:
             mask = inputs.phase_mask(ph)
             if not mask.any():
                 raise InputError("no frames in this phase", field="contact_markers", value=ph)
-            idx = np.flatnonzero(mask)
-            runs = [r for r in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1) if len(r) >= 2]
+            runs = [r for r in _runs(mask) if len(r) >= 2]
             for mk in mks:
                 if mk not in names:
                     raise InputError("unknown marker", field=f"contact_markers.{ph}", value=mk)

@@ -471,7 +471,8 @@ def slip_samples(biped: Biped, steps, t: np.ndarray, start: np.ndarray, g: float
     dict
         ``state`` (n, 4) COM (x, y, vx, vy); ``acc`` (n, 2) COM acceleration; ``leg`` (n,) stance
         leg index (0 prosthetic, 1 intact, -1 flight); ``cop_x`` (n,) (NaN in flight); ``force``
-        (n,) signed leg force F, N.
+        (n,) signed leg force F, N; ``ground_force`` (n, 3) that force on the body as a lab
+        vector, ``F (COP - COM) / L`` in the sagittal plane (zero in flight).
     """
     m = biped.mass_kg
     n = len(t)
@@ -480,6 +481,7 @@ def slip_samples(biped: Biped, steps, t: np.ndarray, start: np.ndarray, g: float
     leg_of = np.full(n, -1)
     cop = np.full(n, np.nan)
     force = np.zeros(n)
+    ground = np.zeros((n, 3))
     # Flight before the first touchdown and after each liftoff: exact ballistic arcs.
     anchors = [(0.0, start)] + [(float(steps.t_liftoff_s[i]), steps.liftoff_state[i]) for i in range(len(steps.leg))]
     for k, (t0, s0) in enumerate(anchors):
@@ -509,7 +511,11 @@ def slip_samples(biped: Biped, steps, t: np.ndarray, start: np.ndarray, g: float
         leg_of[sel] = 0 if legname == "prosthetic" else 1
         cop[sel] = cx
         force[sel] = F
-    return {"state": state, "acc": acc, "leg": leg_of, "cop_x": cop, "force": force}
+        dx, dy = cx - s[:, 0], -s[:, 1]
+        L = np.hypot(dx, dy)
+        ground[sel, 0] = F * dx / L
+        ground[sel, 1] = F * dy / L
+    return {"state": state, "acc": acc, "leg": leg_of, "cop_x": cop, "force": force, "ground_force": ground}
 
 
 # --------------------------------------------------------------------------------------------
@@ -716,14 +722,9 @@ def make_twin(settings: TwinSettings | None = None, *, subject: Subject | None =
     layout = PlateLayout(np.array([[s_["cop"][0], 0.0, 0.0] for s_ in stances]), cfg.plate_length_m, cfg.plate_width_m)
     force = np.zeros((len(t_force), n_plates, 3))
     cop = np.full((len(t_force), n_plates, 3), np.nan)
-    s2 = fine["state"]
     for i, s_ in enumerate(stances):
         sel = (t_force >= s_["t0"]) & (t_force < s_["t1"]) & (fine["leg"] >= 0)
-        F = fine["force"][sel]
-        dx, dy = s_["cop"][0] - s2[sel, 0], -s2[sel, 1]
-        L = np.hypot(dx, dy)
-        force[sel, i, 0] = F * dx / L
-        force[sel, i, 1] = F * dy / L
+        force[sel, i] = fine["ground_force"][sel]
         cop[sel, i] = s_["cop"]
         if not layout.contains(i, s_["cop"][None])[0]:
             raise InputError("a stance misses its plate", field="twin.plate_length_m", value=cfg.plate_length_m)

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -539,17 +539,19 @@ def simulate_blade(
     # The planar SLIP has no lateral state: its lateral COM - COP is the training data's in each
     # phase (see sagittal_inputs).
     inputs = sagittal_inputs(split_flights(inputs, phases=fit.map.phase_names()), twin_inputs)
-    contact = ContactConstraint.from_data(twin_markers_m, twin_inputs, marker_names=fit.map.marker_names,
-                                          contact_markers=CONTACT_MARKERS)
-    rec = reconstruct(fit.map, inputs, contact=contact, blend_frames=blend_frames)
-    if markers_m is not None:
+    if markers_m is None:
+        contact = ContactConstraint.from_data(twin_markers_m, twin_inputs, marker_names=fit.map.marker_names,
+                                              contact_markers=CONTACT_MARKERS)
+        rec = reconstruct(fit.map, inputs, contact=contact, blend_frames=blend_frames)
+        positions, outside = np.asarray(rec.markers_m), rec.outside_training_fraction
+    else:
         if len(markers_m) < inputs.n_frames:
             raise InputError(f"needs at least {inputs.n_frames} frames", field="markers_m", value=len(markers_m))
-        rec = replace(rec, markers_m=np.asarray(markers_m)[inputs.frame], outside_training_fraction=0.0)
+        positions, outside = np.asarray(markers_m)[inputs.frame], 0.0
     # Reconstructed markers are not a rigid body: Gauss-Newton on a least-squares problem with
     # a non-zero residual converges linearly, so a frame may need more than the 30 iterations
     # that suffice for measured markers; the convergence test itself is unchanged.
-    ik = solve_ik(human, np.asarray(rec.markers_m), settings=IKSettings(max_iterations=ik_max_iterations))
+    ik = solve_ik(human, positions, settings=IKSettings(max_iterations=ik_max_iterations))
     motion = differentiate_motion(human, ik.q, 1.0 / rate_hz, cutoff_hz=cutoff_hz, t0_s=float(inputs.t_s[0]))
     k = inputs.frame
     dt = 1.0 / rate_hz
@@ -568,9 +570,7 @@ def simulate_blade(
     point = np.zeros((len(tf), 2, 3))
     for j, leg in enumerate(("prosthetic", "intact")):
         on = sf["leg"] == j
-        dx, dy = sf["cop_x"][on] - sf["state"][on, 0], -sf["state"][on, 1]
-        length = np.hypot(dx, dy)
-        force[on, j, 0], force[on, j, 1] = sf["force"][on] * dx / length, sf["force"][on] * dy / length
+        force[on, j] = sf["ground_force"][on]
         point[on, j] = np.column_stack([sf["cop_x"][on], np.zeros(on.sum()), np.full(on.sum(), lat[leg])])
     slip_force = ForceData(("SLIP prosthetic", "SLIP intact"), rate_hz * ratio, force, point, np.zeros_like(force))
     bodies = contact_bodies(human, "prosthetic") + contact_bodies(human, "intact")
@@ -582,7 +582,7 @@ def simulate_blade(
     idr = inverse_dynamics(human, aligned, wrenches)
     return BladeRun(blade, inputs.t_s, legs[k], ik.rms_mm, ik.success, idr.residual_force_pct_bw, raw.residual_force_pct_bw,
                     com_error_mm,
-                    idr.hip_torque("prosthetic")[:, 0], idr.blade_bending_moment_n_m, rec.outside_training_fraction,
+                    idr.hip_torque("prosthetic")[:, 0], idr.blade_bending_moment_n_m, outside,
                     int(sum(1 for l in steps.leg[:n_stances] if l == "prosthetic")),
                     tuple(float(d) for d in np.diff(steps.cop_x_m[:n_stances])), int(np.sum(~ik.converged)), ik.q)
 
@@ -886,6 +886,7 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
                            forms=study.forms if name == study.map_recording else (), plate_threshold_n=threshold)
         analyses[name] = an
         true_hip[name] = stance_profile(trial.true_inverse_dynamics().hip_torque("prosthetic")[:, 0], trial.stance_leg)
+        recorded_hip = stance_profile(an.hip_torque_n_m, an.stance_leg)
         truth = {"prosthetic": trial.biped.prosthetic, "intact": trial.biped.intact}
         ident = {leg: {"L0": f.L0, "K": f.K, "D": f.D, "status": f.status} for leg, f in an.legs.items()}
         ok &= all(f.success for f in an.legs.values()) and an.ik_success
@@ -908,11 +909,10 @@ def run_wholebody(study: WholeBodyStudy, out, *, progress: Callable[[str], None]
                                 float(np.max(an.residual_pct_bw[away_from_touchdowns(an.stance_leg)]))],
             # Hip torque over prosthetic stance from the twin's recorded plates and IK, and the
             # twin's known one (its true motion and forces, no filter).
-            "peak_hip_extensor_n_m": _num(np.nanmax(stance_profile(an.hip_torque_n_m, an.stance_leg))),
+            "peak_hip_extensor_n_m": _num(np.nanmax(recorded_hip)),
             "true_peak_hip_extensor_n_m": _num(np.nanmax(true_hip[name])),
             "true_peak_hip_flexor_n_m": _num(-np.nanmin(true_hip[name])),
-            "recorded_hip_vs_truth_rms_n_m": _num(np.sqrt(np.nanmean(
-                (stance_profile(an.hip_torque_n_m, an.stance_leg) - true_hip[name]) ** 2))),
+            "recorded_hip_vs_truth_rms_n_m": _rms_difference(recorded_hip, true_hip[name]),
         }
         if cfg.blade_K_scale == 1.0:
             # The check: the same pipeline on the noise-free file (no filter: there is
