@@ -173,6 +173,7 @@ def short_race(sprinter, calibrated, nlp):
     return problem, solve_race(problem, ladder, nlp=rn), rn, ladder
 
 
+@pytest.mark.slow  # about 4 s: a race NLP
 def test_short_race_converges_and_the_simulator_repeats_it(short_race):
     problem, race, _, _ = short_race
     assert race.success, race.result.message
@@ -187,6 +188,7 @@ def test_short_race_converges_and_the_simulator_repeats_it(short_race):
     assert race.touchdown_time_s[0] == pytest.approx(problem.start.time_s)
 
 
+@pytest.mark.slow  # about 4 s: a second race NLP
 def test_fatigue_slows_the_race(short_race, sprinter):
     problem, race, rn, ladder = short_race
     # A capacity falling from the start (onset 0.5 s, 3 %/s) must cost time on 12 m.

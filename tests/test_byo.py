@@ -241,6 +241,7 @@ bootstrap = 20
     return p
 
 
+@pytest.mark.slow  # about 2.5 s: the lab processing of a whole trial
 def test_a_force_com_off_the_plates_is_refused_with_the_reason(slip_run, tmp_path, capsys):
     # Before: "stances.right.force_n: leg force is not compressive", while the COM had drifted
     # metres because the runner was off the plates for most of the record.
@@ -309,6 +310,7 @@ def _small_c3d(path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow  # about 2.5 s: rspopt as a subprocess
 def test_a_cut_c3d_is_one_line_and_exit_2_from_the_command(tmp_path):
     whole = _small_c3d(tmp_path / "whole.c3d")
     cut = tmp_path / "cut.c3d"
@@ -438,6 +440,7 @@ def test_legs_from_run_errors_name_the_field(twin_identify, tmp_path, capsys):
     assert "subject.mass_kg = 'estimate': only an identification can estimate the mass" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # about 5 s: the twin identification twice
 def test_left_right_legs_follow_the_subjects_prosthetic_side(tmp_path):
     _need(OVERGROUND)
     fukuchi = REPO.parent / "shared" / "data" / "fukuchi2017-rbds001" / "RBDS001runT35.c3d"

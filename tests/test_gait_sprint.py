@@ -90,6 +90,7 @@ def test_compression_limit_gives_interior_optimum_that_resimulates(athlete, star
     assert sim.steps.max_compression_m[blade].max() <= 0.25 + 1e-4
 
 
+@pytest.mark.slow  # about 6 s: two sprint NLPs of different schedules
 def test_unconstrained_optimum_sits_on_a_schedule_boundary_and_a_hop_improves_it(athlete, start):
     settings = dataclasses.replace(COARSE, max_schedule_hops=1, hop_step=5e-3)
     sol = solve_sprint_codesign(SprintCodesignProblem(athlete, start), settings=settings).require_success()

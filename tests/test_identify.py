@@ -108,6 +108,7 @@ def test_bootstrap_matches_the_scatter_of_repeated_experiments(exact):
     assert covered >= 0.75 * 60
 
 
+@pytest.mark.slow  # about 3 s: a bootstrap through the lab processing
 def test_bootstrap_interval_on_the_measurement_chain():
     # Through the whole chain (plate noise, exact COM): intervals bracket the estimate and
     # mostly cover the truth; what they miss is the small bias of the spline at touchdown,

@@ -134,6 +134,7 @@ def test_no_import_circle():
             walk(m)
 
 
+@pytest.mark.slow  # about 7 s: one interpreter per module
 def test_every_module_imports_alone_in_a_fresh_interpreter():
     # An import order that a circle would break: each module first, on its own.
     names = sorted(_modules())

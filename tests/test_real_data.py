@@ -241,6 +241,7 @@ def test_opensim_stances_and_identification(opensim):
         assert ff.L0 == pytest.approx(fp.L0, abs=0.02)
 
 
+@pytest.mark.slow  # about 4.5 s: rspopt solve on a real file
 def test_identify_problem_on_a_real_file_through_the_command_line(shared_data, tmp_path):
     # A user's route: a problem file with [measured] pointing at a lab file (Fukuchi et al. 2017,
     # CC BY 4.0), solved by the command line into a run folder.

@@ -406,39 +406,78 @@ def _chromium() -> str | None:
     return None
 
 
-# Written into a copy of the page only: the reports themselves hold no script. The title says how
+# Written into a copy of the page only: the reports themselves hold no script. The check says how
 # many images decoded and how many elements reach past the right edge of the 1200 px window
-# (a table's last columns cut off, a long word, a figure wider than the page), naming the first few.
-_IMAGE_CHECK = ("<script>window.addEventListener('load',()=>{const im=[...document.images];"
-                "const ok=im.filter(i=>i.complete&&i.naturalWidth>0).length;"
-                "const W=document.documentElement.clientWidth;"
-                "const bad=[...document.querySelectorAll('body *')].filter(e=>{const r=e.getBoundingClientRect();"
-                "return r.width>0&&r.right>W+0.5;}).map(e=>e.tagName.toLowerCase()+' '+"
-                "(e.textContent||'').trim().slice(0,30));"
-                "const wide=document.documentElement.scrollWidth>W?' PAGE '+document.documentElement.scrollWidth:'';"
-                "document.title='IMAGES '+ok+'/'+im.length+' OVERFLOW '+bad.length+wide+"
-                "(bad.length?': '+bad.slice(0,3).join(' | '):'');});</script>")
+# (a table's last columns cut off, a long word, a figure wider than the page), naming the first few;
+# it goes to the page's title and, when the page is one of several in frames, to the parent page.
+_CHECK = ("const im=[...document.images];"
+          "const ok=im.filter(i=>i.complete&&i.naturalWidth>0).length;"
+          "const W=document.documentElement.clientWidth;"
+          "const bad=[...document.querySelectorAll('body *')].filter(e=>{const r=e.getBoundingClientRect();"
+          "return r.width>0&&r.right>W+0.5;}).map(e=>e.tagName.toLowerCase()+' '+"
+          "(e.textContent||'').trim().slice(0,30));"
+          "const wide=document.documentElement.scrollWidth>W?' PAGE '+document.documentElement.scrollWidth:'';"
+          "const verdict='IMAGES '+ok+'/'+im.length+' OVERFLOW '+bad.length+wide+"
+          "(bad.length?': '+bad.slice(0,3).join(' | '):'');")
+_IMAGE_CHECK = ("<script>window.addEventListener('load',()=>{" + _CHECK +
+                "document.title=verdict;if(window.parent!==window)"
+                "window.parent.postMessage({id:location.hash.slice(1),verdict:verdict},'*');});</script>")
+# The parent of several pages, each in a 1200 x 3000 px frame, as wide as the window: it collects
+# the pages' verdicts (postMessage works between file:// documents, which are all of distinct
+# origins) and writes them into its title once all have reported.
+_FRAMES = ("<!doctype html><html><head><title>WAITING</title><style>body{{margin:0}}"
+           "iframe{{display:block;width:1200px;height:3000px;border:0}}</style></head><body>{frames}"
+           "<script>const got={{}};window.addEventListener('message',e=>{{got[e.data.id]=e.data.verdict;"
+           "if(Object.keys(got).length=={n})document.title=JSON.stringify(got);}});</script></body></html>")
+
+
+def _chromium_command(url: str, shot: Path, profile: Path, height_px: int = 3000) -> list[str]:
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("chromium is not installed (Debian: apt-get install chromium); report not opened in a browser")
+    return [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            f"--user-data-dir={profile}", "--host-resolver-rules=MAP * ~NOTFOUND",  # no network at all
+            f"--window-size=1200,{height_px}", f"--screenshot={shot}", "--virtual-time-budget=5000", "--dump-dom",
+            url]
+
+
+def _title(dom: str) -> str:
+    title = re.search(r"<title>([^<]*)</title>", dom)
+    return title.group(1) if title else ""
 
 
 def _open_in_chromium(page: Path, tmp: Path) -> tuple[str, Path]:
     """Load the page once: returns the title set by the image check and the screenshot path."""
-    browser = _chromium()
-    if browser is None:
-        pytest.skip("chromium is not installed (Debian: apt-get install chromium); report not opened in a browser")
     probe = tmp / "probe.html"
     probe.write_text(page.read_text().replace("</body>", _IMAGE_CHECK + "</body>"))
     shot = tmp / f"{page.parent.name}.png"
-    cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-           "--disable-background-networking", "--disable-component-update", "--disable-sync",
-           f"--user-data-dir={tmp / 'profile'}", "--host-resolver-rules=MAP * ~NOTFOUND",  # no network at all
-           "--window-size=1200,3000", f"--screenshot={shot}", "--virtual-time-budget=5000", "--dump-dom",
-           probe.as_uri()]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=90)
+    done = subprocess.run(_chromium_command(probe.as_uri(), shot, tmp / "profile"),
+                          capture_output=True, text=True, timeout=90)
     assert done.returncode == 0, done.stderr[-2000:]
-    title = re.search(r"<title>([^<]*)</title>", done.stdout)
-    return (title.group(1) if title else ""), shot
+    return _title(done.stdout), shot
 
 
+def _open_all_in_chromium(pages: list[Path], tmp: Path) -> tuple[dict[str, str], Path]:
+    """Load several pages in one browser, each in its own window-wide frame (a browser start costs
+    about a second, the check of a page a few milliseconds): returns each page's verdict, keyed by
+    its run folder's name, and the screenshot path."""
+    frames = []
+    for page in pages:
+        probe = page.parent / "probe.html"  # next to the page: its figures are found as they are
+        probe.write_text(page.read_text().replace("</body>", _IMAGE_CHECK + "</body>"))
+        frames.append(f'<iframe src="{probe.as_uri()}#{page.parent.name}"></iframe>')
+    parent = tmp / "frames.html"
+    parent.write_text(_FRAMES.format(frames="".join(frames), n=len(pages)))
+    shot = tmp / "frames.png"
+    done = subprocess.run(_chromium_command(parent.as_uri(), shot, tmp / "profile"),
+                          capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr[-2000:]
+    title = _title(done.stdout).replace("&quot;", '"').replace("&amp;", "&")
+    return (json.loads(title) if title.startswith("{") else {}), shot
+
+
+@pytest.mark.slow  # a browser start per page, about 2 s
 @pytest.mark.parametrize("which", ["forward", "non_converged_identify"])
 def test_report_opens_in_chromium_with_every_figure(which, forward_run, identify_run, tmp_path):
     if which == "forward":
@@ -464,8 +503,22 @@ def test_report_opens_in_chromium_with_every_figure(which, forward_run, identify
 COMMITTED_REPORTS = sorted((Path(__file__).resolve().parents[1] / "results").glob("*/report.html"))
 
 
+@pytest.fixture(scope="module")
+def committed_reports_in_chromium(tmp_path_factory) -> tuple[dict[str, str], Path]:
+    """Every committed report opened in one browser (copies of their folders, so that the probe
+    pages written next to them stay out of results/): each report's verdict and the screenshot."""
+    tmp = tmp_path_factory.mktemp("browser")
+    copies = []
+    for page in COMMITTED_REPORTS:
+        run = tmp / "runs" / page.parent.name
+        shutil.copytree(page.parent, run, copy_function=lambda src, dst: os.symlink(os.path.abspath(src), dst))
+        copies.append(run / "report.html")
+    return _open_all_in_chromium(copies, tmp)
+
+
+@pytest.mark.slow  # a browser: about 3 s for all reports
 @pytest.mark.parametrize("page", COMMITTED_REPORTS, ids=lambda p: p.parent.name)
-def test_every_shipped_problem_report_opens_in_chromium(page, tmp_path):
+def test_every_shipped_problem_report_opens_in_chromium(page, tmp_path, committed_reports_in_chromium):
     # The committed reports of results/, one per shipped problem, are what this code builds from
     # the same folder (so one browser check serves both), every figure decodes, and nothing
     # reaches past the 1200 px window.
@@ -477,6 +530,22 @@ def test_every_shipped_problem_report_opens_in_chromium(page, tmp_path):
         assert (run / name).read_text() == (page.parent / name).read_text(), \
             f"results/{page.parent.name}/{name} is not what this code builds: run `rspopt report` on it"
     n = page.read_text().count("<img ")
-    title, shot = _open_in_chromium(page, tmp_path)
-    assert title == f"IMAGES {n}/{n} OVERFLOW 0"
+    verdicts, shot = committed_reports_in_chromium
+    assert verdicts.get(page.parent.name) == f"IMAGES {n}/{n} OVERFLOW 0", verdicts
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.slow  # a browser start, about 1.5 s
+def test_the_browser_check_sees_an_overflowing_table_and_a_broken_image_in_a_frame(tmp_path):
+    # The batched check must be able to fail: a page with a table wider than the window and an
+    # image that does not decode, next to a clean one, each reports its own verdict.
+    for name, body in (("clean", "<p>fine</p>"),
+                       ("bad", '<table><tr><td style="white-space:nowrap">' + "wide " * 400 +
+                        '</td></tr></table><img src="missing.png">')):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "report.html").write_text(f"<!doctype html><html><head><title>x</title></head>"
+                                                     f"<body>{body}</body></html>")
+    verdicts, _ = _open_all_in_chromium([tmp_path / "clean" / "report.html", tmp_path / "bad" / "report.html"],
+                                        tmp_path)
+    assert verdicts["clean"] == "IMAGES 0/0 OVERFLOW 0"
+    assert verdicts["bad"].startswith("IMAGES 0/1 OVERFLOW ") and not verdicts["bad"].startswith("IMAGES 0/1 OVERFLOW 0")

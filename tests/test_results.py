@@ -68,6 +68,7 @@ def test_the_expensive_list_names_shipped_problems():
     assert set(EXPENSIVE) <= {_name(p) for p in PROBLEMS}
 
 
+@pytest.mark.slow  # re-solves each cheap shipped problem (2-8 s each)
 @pytest.mark.xdist_group("shipped")
 @pytest.mark.parametrize("problem", _params())
 def test_committed_results_are_not_stale(problem, shipped_run):
@@ -79,6 +80,7 @@ def test_committed_results_are_not_stale(problem, shipped_run):
     assert not diffs, f"results/{name} is stale (run `rspopt regenerate`): " + "; ".join(diffs[:10])
 
 
+@pytest.mark.slow  # about 3 s: the main job's calibration and prediction NLPs
 def test_main_job_calibration_and_prediction_repeat():
     """The main job's decisive numbers, solved again as the main job solves them.
 

@@ -72,6 +72,7 @@ def test_sprint_codesign_beats_every_blade_that_meets_the_limit(shipped_run):
     assert np.nanmin(feasible) >= opt["simulated_sprint_time_s"] - 1e-6
 
 
+@pytest.mark.slow  # about 11 s: the shipped effort co-design in full
 def test_codesign_effort_steady_codesign(tmp_path):
     problem = REPO / "problems" / "codesign_effort.toml"
     text = problem.read_text().replace("values = [6.6, 6.8, 7.0, 7.11, 7.3, 7.5]", "values = [7.0, 7.11, 7.2]")
