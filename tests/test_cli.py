@@ -91,6 +91,8 @@ def test_missing_and_malformed_files(tmp_path, capsys):
     bad.write_text("name = [unclosed\n")
     assert main(["check", str(bad)]) == 2
     assert "not valid TOML" in capsys.readouterr().err
+    assert main(["check", str(tmp_path)]) == 2  # a folder given where the file was meant
+    assert "is a folder, not a problem file" in capsys.readouterr().err
 
 
 def test_console_command_exits_2_without_traceback(tmp_path):

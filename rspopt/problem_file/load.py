@@ -153,6 +153,8 @@ def _check_new_keys(spec, base_raw: Mapping[str, Any], file: str | Path) -> None
 def read_toml(path: str | Path) -> dict:
     """Read a TOML file; a missing, undecodable or malformed file is an :class:`InputError`."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError("is a folder, not a problem file (give the .toml file in it)", file=path)
     if not path.is_file():
         raise InputError("no such problem file", file=path)
     try:
@@ -162,6 +164,8 @@ def read_toml(path: str | Path) -> dict:
         raise InputError(f"not valid TOML: {err}", file=path) from None
     except UnicodeDecodeError:
         raise InputError("not a text (UTF-8) file", file=path) from None
+    except OSError as err:  # unreadable (permissions, a device that fails)
+        raise InputError(f"cannot be read ({err.strerror})", file=path) from None
 
 
 def load_problem(path: str | Path, *, base_dir: str | Path = ".") -> Study:
