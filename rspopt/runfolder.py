@@ -9,7 +9,7 @@ published once a SIGINT or SIGTERM has arrived (:func:`rspopt.errors.raise_if_in
 
 ``summary.json`` holds only what a run found, so that solving a shipped problem again leaves a
 clean git checkout: what differs from one run to the next (wall and solve times, points per
-second, the date) goes to ``run.json`` beside it, at the same place in the tree
+second, a study's workers, the date) goes to ``run.json`` beside it, at the same place in the tree
 (:meth:`RunFolder.write_summary`, :data:`VOLATILE_KEY`), which ``.gitignore`` leaves untracked.
 
 The staging folder's name records the process that owns it, so that the next run removes the
@@ -53,8 +53,11 @@ MAX_NAME_CHARS = 200
 """Longest problem name: its staging folder ``.tmp-<name>-pid<pid>-<random>`` adds up to 30
 characters, and most file systems allow 255 per name."""
 
-VOLATILE_KEY = re.compile(r"^((wall|solve|build|cpu)_time_s|elapsed_s|points_per_second)$")
-"""Keys of a summary whose values differ between two runs of the same problem (timings)."""
+VOLATILE_KEY = re.compile(r"^((wall|solve|build|cpu)_time_s|elapsed_s|points_per_second"
+                          r"|workers|backend|restarts|resumed_points|evaluated_points)$")
+"""Keys of a summary whose values differ between two runs of the same problem: timings, and how
+a study ran (its worker processes, process pool or Dask, restarts of the pool, points found on
+resume and evaluated now), which depend on the machine and on the run, not on the problem."""
 
 RUN_FILE = "run.json"
 """The untracked side file of a run folder: the volatile values of its summary and the date."""

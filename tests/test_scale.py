@@ -437,6 +437,8 @@ def test_interrupted_study_resumes_with_only_the_missing_points(tmp_path):
     assert summary.resumed_points == len(kept) and summary.evaluated_points == 60 - len(kept)
     final = read_points(run / "catalogue.sqlite")
     assert _results(final) == _results(read_points(ref / "catalogue.sqlite"))
+    # The committed export of a resumed study is the uninterrupted one's, byte for byte.
+    assert (run / "catalogue.csv").read_bytes() == (ref / "catalogue.csv").read_bytes()
     assert {r.id: (r.worker, r.elapsed_s) for r in final if r.id in {k.id for k in kept}} == \
         {k.id: (k.worker, k.elapsed_s) for k in kept}  # the finished points were kept, not redone
 
@@ -516,6 +518,7 @@ def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path):
     final = read_points(run / "catalogue.sqlite")
     _, ref = study_run.solve_study(problem, results_dir=tmp_path / "ref", workers=2)
     assert _results(final) == _results(read_points(ref / "catalogue.sqlite"))
+    assert (run / "catalogue.csv").read_bytes() == (ref / "catalogue.csv").read_bytes()
     assert [(k.id, k.worker) for k in kept] == [(r.id, r.worker) for r in final if r.id in {k.id for k in kept}]
 
 
@@ -538,7 +541,8 @@ def test_command_line_solves_and_resumes_a_study(tmp_path, capsys):
     out = capsys.readouterr().out
     assert out.startswith("ok: kd_study") and '"ok"' in out
     summary = json.loads((res / "kd_study" / "summary.json").read_text())
-    assert sum(summary["counts"].values()) == 18 and summary["workers"] == 2
+    run = json.loads((res / "kd_study" / "run.json").read_text())["summary"]  # how it ran: not committed
+    assert sum(summary["counts"].values()) == 18 and "workers" not in summary and run["workers"] == 2
     assert len(read_points(res / "kd_study" / "catalogue.sqlite")) == 18
     bad = tmp_path / "bad.toml"
     bad.write_text(problem.read_text().replace('path = "subject.mass_kg"', 'path = "subject.mass"'))

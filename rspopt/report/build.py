@@ -34,6 +34,7 @@ from ..errors import InputError
 from ..kinds.base import Summary
 from ..kinds.registry import KINDS
 from ..runfolder import RUN_FILE, RunData, atomic_write, load_run
+from ..study.catalogue import CATALOGUE_EXPORT, CATALOGUE_FILE
 from ..study.summary import StudySummary, study_sections
 from .blocks import (
     Block,
@@ -72,6 +73,7 @@ _FILE_ROLES = (
     ("*.log", "solver log"),
     ("problem.toml", "the problem as solved"),
     ("summary.json", "every number of this report, machine-readable"),
+    (CATALOGUE_EXPORT, "one row per study point: its parameters, status, objective and figures (JSON)"),
 )
 
 
@@ -203,7 +205,9 @@ def _files_table(data: RunData) -> TableBlock:
         rel = f.relative_to(data.run_dir)
         if not f.is_file() or rel.name.startswith("report.") or any(p.startswith(".") for p in rel.parts):
             continue
-        if rel.as_posix() == RUN_FILE:  # this run's timings: untracked, so a committed report must not list it
+        if rel.as_posix() in (RUN_FILE, CATALOGUE_FILE):
+            # Untracked (this run's timings; a study's database of workers and times): a
+            # committed report must not list what a fresh clone does not have.
             continue
         role = next((r for pat, r in _FILE_ROLES if rel.match(pat)), "")
         rows.append((rel.as_posix(), f"{f.stat().st_size / 1024:,.0f} kB", role))

@@ -1,4 +1,5 @@
-"""The results catalogue of a large study: one SQLite file, one row per evaluated point.
+"""The results catalogue of a large study: one SQLite file, one row per evaluated point, and its
+deterministic export.
 
 A study (:mod:`rspopt.study.run`) writes ``catalogue.sqlite`` in its run folder. The coordinating
 process is the only writer: workers compute and send their results back, and the coordinator
@@ -21,6 +22,14 @@ Tables
     ``objective`` (REAL or NULL), ``figures`` (JSON of scalars; NaN stored as null), ``error``
     (one line, or NULL), ``elapsed_s``, ``worker`` (``host:pid``), ``finished_utc``.
 
+The database is the study's working copy: it records who evaluated each point and when (for a
+resume and for diagnosis), so it differs between two runs of the same study and is not committed
+(``.gitignore``). When a study finishes, its points are also written to ``catalogue.csv``
+(:func:`write_export`), which holds only what the points are and what they gave, in point order,
+every number exact (:func:`read_export` gives back the same :class:`PointRecord` values, less
+their worker and timings): the same study solved twice writes the same bytes, so that file is the
+one committed, and the study's report reads it (a fresh clone has no database).
+
 Example
 -------
 >>> import sqlite3
@@ -30,6 +39,8 @@ Example
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import sqlite3
 import time
@@ -38,12 +49,16 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 from ..errors import InputError
-from ..runfolder import to_jsonable
+from ..runfolder import atomic_write, split_volatile, to_jsonable
 
-__all__ = ["PointRecord", "Catalogue", "read_points", "CATALOGUE_FILE"]
+__all__ = ["PointRecord", "Catalogue", "read_points", "CATALOGUE_FILE", "CATALOGUE_EXPORT", "export_text",
+           "write_export", "read_export"]
 
 CATALOGUE_FILE = "catalogue.sqlite"
-"""File name of the catalogue inside a study's run folder."""
+"""File name of the catalogue inside a study's run folder (untracked: it records workers and times)."""
+
+CATALOGUE_EXPORT = "catalogue.csv"
+"""File name of the catalogue's deterministic export inside a study's run folder (committed)."""
 
 _FIXED_COLUMNS = ("id", "parameters", "status", "objective", "figures", "error", "elapsed_s", "worker",
                   "finished_utc")
@@ -238,3 +253,76 @@ def read_points(path: str | Path) -> list[PointRecord]:
         raise InputError(f"not a study catalogue ({err})", file=path) from None
     finally:
         con.close()
+
+
+# --------------------------------------------------------------------------------------------
+# The deterministic export
+# --------------------------------------------------------------------------------------------
+
+_EXPORT_TAIL = ("status", "objective", "error", "figures")
+
+
+def _cell(value: Any) -> str:
+    # JSON writes a float as its repr (the shortest text that reads back as the same float) and
+    # keeps 60 and 60.0 apart; a missing value (or NaN) is an empty cell.
+    value = to_jsonable(value)
+    return "" if value is None else json.dumps(value, allow_nan=False)
+
+
+def export_text(records: Iterable[PointRecord], parameters: Sequence[str]) -> str:
+    """The points as CSV text that depends on nothing but their content.
+
+    One row per point, by ``id``; columns ``id``, ``p.<path>`` per parameter (in ``parameters``
+    order; each value as JSON: a float as its ``repr``), ``status``, ``objective`` (its ``repr``,
+    empty when there is none), ``error`` (the line, or empty) and ``figures`` (a JSON object with
+    sorted keys, less its timings: :data:`rspopt.runfolder.VOLATILE_KEY`). No worker, no time, no
+    order of arrival.
+    """
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["id", *(f"p.{p}" for p in parameters), *_EXPORT_TAIL])
+    for r in sorted(records, key=lambda r: int(r.id)):
+        w.writerow([int(r.id), *(_cell(r.parameters.get(p)) for p in parameters), r.status,
+                    _cell(None if r.objective is None else float(r.objective)),
+                    r.error or "", _json(split_volatile(dict(r.figures))[0])])
+    return buf.getvalue()
+
+
+def write_export(path: str | Path, records: Iterable[PointRecord], parameters: Sequence[str]) -> Path:
+    """Write :func:`export_text` to ``path``, atomically."""
+    return atomic_write(path, export_text(records, parameters))
+
+
+def read_export(path: str | Path) -> list[PointRecord]:
+    """The points of an export (:func:`write_export`), by id, as the catalogue held them, less what
+    differs between runs (``elapsed_s``, ``worker``, the timings among the figures).
+
+    Raises
+    ------
+    InputError
+        If the file does not exist, or is not an export (a header or a row that does not fit,
+        a value that is not JSON), naming the line.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("no such catalogue export", file=path)
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    header = rows[0] if rows else []
+    if len(header) < 1 + len(_EXPORT_TAIL) or header[0] != "id" or tuple(header[-len(_EXPORT_TAIL):]) != _EXPORT_TAIL \
+            or not all(h.startswith("p.") for h in header[1:-len(_EXPORT_TAIL)]):
+        raise InputError("not a study catalogue export (its header is not id, p.<path>..., "
+                         + ", ".join(_EXPORT_TAIL) + ")", file=path)
+    paths = [h[2:] for h in header[1:-len(_EXPORT_TAIL)]]
+    out = []
+    for line, row in enumerate(rows[1:], start=2):
+        try:
+            if len(row) != len(header):
+                raise ValueError(f"{len(row)} cells, the header has {len(header)}")
+            *values, status, objective, error, figures = row[1:]
+            params = {p: json.loads(v) for p, v in zip(paths, values) if v != ""}
+            out.append(PointRecord(int(row[0]), params, status, json.loads(objective) if objective else None,
+                                   json.loads(figures), error or None))
+        except ValueError as err:  # json.JSONDecodeError is a ValueError
+            raise InputError(f"line {line} is not a point of a study catalogue export ({err})", file=path) from None
+    return out

@@ -2,9 +2,11 @@
 
 While running, a study lives in ``results/.partial-<name>/`` (stable, so that a resume finds it):
 ``problem.toml``, ``catalogue.sqlite`` and ``trajectories/``. Its points run through
-:func:`rspopt.study.executor.run_points`; when every point is in, the study's figures
+:func:`rspopt.study.executor.run_points`; when every point is in, the catalogue's export
+(``catalogue.csv``, :func:`rspopt.study.catalogue.write_export`), the study's figures
 (:func:`study_figures`) and ``summary.json`` (:class:`rspopt.study.summary.StudySummary`) are
-written and the folder is renamed to ``results/<name>/``, like any run folder.
+written and the folder is renamed to ``results/<name>/``, like any run folder. The database stays
+in the folder, to be queried, untracked; the export is what is committed and what the report reads.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from ..deferred import defer
 from ..errors import InputError
 from ..kinds.base import PointEvaluator
 from ..runfolder import RunFolder
-from .catalogue import CATALOGUE_FILE, Catalogue, PointRecord
+from .catalogue import CATALOGUE_EXPORT, CATALOGUE_FILE, Catalogue, PointRecord, write_export
 from .executor import StudyProgress, StudyRun, run_points
 from .spec import ScaledProblem
 from .summary import StudySummary, design_figures, objective_label
@@ -140,7 +142,7 @@ def study_summary(problem: ScaledProblem, records: Sequence[PointRecord], run: S
         kind=problem.kind, name=problem.name, description=problem.description,
         study={"method": problem.spec.method, "parameters": list(problem.spec.paths), "n_points": run.total,
                "seed": problem.spec.seed},
-        counts=counts, objective=objective, best=best, catalogue=CATALOGUE_FILE, resumed_points=run.resumed,
+        counts=counts, objective=objective, best=best, catalogue=CATALOGUE_EXPORT, resumed_points=run.resumed,
         evaluated_points=run.evaluated, backend=run.backend, workers=run.workers, restarts=run.restarts,
         points_per_second=run.points_per_second, success=len(records) == run.total and not bad,
         messages=tuple(messages + examples), wall_time_s=wall_time_s)
@@ -164,7 +166,8 @@ def solve_study(
     ``catalogue.sqlite``, ``trajectories/``), which stays there if the run is interrupted;
     ``resume=True`` continues it (refused if the problem changed since). When every point is in,
     ``summary.json`` (:class:`rspopt.study.summary.StudySummary`) is written and the folder
-    renamed to ``results_dir/<name>/``. Options as in :func:`rspopt.study.executor.run_points`.
+    renamed to ``results_dir/<name>/``, with ``catalogue.csv``, the catalogue without its
+workers and times (the same bytes whenever the same study is solved). Options as in :func:`rspopt.study.executor.run_points`.
 
     Raises
     ------
@@ -182,6 +185,7 @@ def solve_study(
                              evaluators=evaluators, trajectory_dir=out.dir / "trajectories",
                              progress_every_s=progress_every_s)
             records = cat.records()
+            write_export(out.path(CATALOGUE_EXPORT), records, problem.spec.paths)
             study_figures(out, problem.kind, problem.spec.paths, records)
             summary = study_summary(problem, records, run, wall_time_s=time.perf_counter() - t0)
             out.write_summary(summary.to_json())

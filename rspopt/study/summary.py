@@ -1,8 +1,9 @@
 """What a ``[study]``'s run folder says: its typed summary and its report sections.
 
 A study summarises many points of one kind: counts per status, the objective's distribution
-over the ``ok`` points, the best point; the points themselves are in ``catalogue.sqlite``
-(:mod:`rspopt.study.catalogue`). The report reads the summary through :class:`StudySummary`
+over the ``ok`` points, the best point; the points themselves are in ``catalogue.csv``, the
+catalogue's export (:mod:`rspopt.study.catalogue`), which the report reads: a fresh clone has
+only that, not the database. The report reads the summary through :class:`StudySummary`
 and shows it with :func:`study_sections`, labelled as the base problem's kind says
 (:attr:`rspopt.kinds.base.Kind.objective_label`, :attr:`rspopt.kinds.base.Kind.design_figures`).
 """
@@ -23,7 +24,7 @@ from ..report.blocks import (
     generic_sections,
 )
 from ..runfolder import RunData
-from .catalogue import CATALOGUE_FILE, read_points
+from .catalogue import CATALOGUE_EXPORT, read_export
 
 __all__ = ["StudySummary", "objective_label", "design_figures", "study_sections"]
 
@@ -38,7 +39,7 @@ class StudySummary(Summary):
     counts : {status: number of points}
     objective : {n, mean, sd, min, max, p05, p50, p95} over the ``ok`` points (only ``n`` when none)
     best : {id, parameters, objective, figures} of the ``ok`` point of least objective, or None
-    catalogue : the catalogue's file name in the run folder
+    catalogue : the file name of the catalogue's export in the run folder (``catalogue.csv``)
     resumed_points, evaluated_points : points found in the catalogue at the start, evaluated now
     backend, workers, restarts : ``"process_pool"`` or the Dask scheduler; worker processes;
         restarts of the pool after a worker died
@@ -74,7 +75,7 @@ def design_figures(kind: str) -> tuple[tuple[str, str], ...]:
 
 def study_sections(data: RunData, summary: StudySummary) -> list[Section]:
     """Sections of a ``[study]``: how many points came out, the best one, the best ten from the
-    catalogue (``catalogue.sqlite``, read with :func:`rspopt.study.catalogue.read_points`) and the
+    catalogue's export (``catalogue.csv``, read with :func:`rspopt.study.catalogue.read_export`) and the
     study figures (``study_*.png``)."""
     spec = summary.study or {}
     paths = [str(p) for p in spec.get("parameters") or []]
@@ -92,9 +93,11 @@ def study_sections(data: RunData, summary: StudySummary) -> list[Section]:
         extra = "".join(f"; {lab} {fmt((best.get('figures') or {}).get(key))}" for key, lab in design)
         bullets.append(f"Best point ({where}): {label} {fmt(best.get('objective'))}{extra}.")
     sections = [Section("Findings", (Bullets(tuple(bullets)),))]
-    cat = data.run_dir / str(summary.catalogue or CATALOGUE_FILE)
+    # Always the export, never the database: the report of a committed folder must be what a
+    # fresh clone (which has no database) builds from it.
+    cat = data.run_dir / CATALOGUE_EXPORT
     if cat.is_file():
-        ok = sorted((r for r in read_points(cat) if r.status == "ok" and r.objective is not None),
+        ok = sorted((r for r in read_export(cat) if r.status == "ok" and r.objective is not None),
                     key=lambda r: (r.objective, r.id))
         rows = tuple((str(r.id), *(fmt(r.parameters.get(p)) for p in paths), fmt(r.objective),
                       *(fmt(r.figures.get(key)) for key, _ in design)) for r in ok[:10])
