@@ -518,6 +518,73 @@ def test_a_study_whose_points_add_up_to_too_much_work_is_rejected_by_check(tmp_p
     assert "[budget] max_rk4_steps = 1e+11" in line
 
 
+def _shipped_with(tmp_path: Path, name: str, old: str, new: str) -> Path:
+    """A copy of shipped problem ``name`` with ``old`` replaced by ``new`` (which must be there)."""
+    text = (REPO / "problems" / f"{name}.toml").read_text()
+    assert old in text
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("name, old, new, start", [
+    # 100 stances x 100 intervals x 100 RK4 steps: each field within its own bound, the NLP a
+    # million RK4 steps (the shipped one: 3,200).
+    ("codesign_sprint100", "intervals_per_stance = 4\nrk4_steps_per_interval = 8",
+     "intervals_per_stance = 100\nrk4_steps_per_interval = 100",
+     "solver.intervals_per_stance = 100: needs about 1e+06 RK4 steps in the NLPs of this run (1 NLPs: 1 starts, "
+     "0 schedule hops of up to 4; 1000000 RK4 steps each: 100 stances (100 m, at most 1 a metre) x 100 intervals "
+     "x 100 steps)"),
+    # A 10 km race: 10,000 stances per race NLP, 12 races.
+    ("codesign_sprinter", "distance_m = 100.0", "distance_m = 10000.0",
+     "race.distance_m = 10000.0: needs about 3.84e+06 RK4 steps in the NLPs of this run: 12 races of 320000 RK4 "
+     "steps (10000 stances over 9999.5 m, at most 1 a metre, x 2 intervals x 16 steps) and about 50 top-speed "
+     "strides of 80, over the limit"),
+])
+def test_a_gait_nlp_too_large_is_rejected_up_front_with_the_estimate_and_the_way_to_allow_it(
+        tmp_path, name, old, new, start):
+    problem = _shipped_with(tmp_path, name, old, new)
+    t0 = time.monotonic()
+    line = one_error_line(rspopt("check", str(problem)), 2)
+    assert time.monotonic() - t0 < 10  # before any work (about 2 s, most of it importing CasADi)
+    assert line.startswith(f"rspopt: error: {problem}: {start}"), line
+    assert "over the limit of 5e+05" in line and "raise the limit in the problem file: [budget] max_nlp_rk4_steps = 1e+0" in line
+    problem.write_text(problem.read_text() + "\n[budget]\nmax_nlp_rk4_steps = 1e7\n")
+    ok = rspopt("check", str(problem))
+    assert ok.returncode == 0 and ok.stdout.startswith("ok: "), ok.stderr
+
+
+def test_a_gait_study_of_too_many_points_and_a_huge_start_grid_are_rejected_by_check(tmp_path):
+    study = _shipped_with(tmp_path, "study_codesign_mass", "n = 4", "n = 4000")  # 12,000 co-design solves
+    line = one_error_line(rspopt("check", str(study)), 2)
+    assert "study.parameters = 12000: needs about 9.6e+05 RK4 steps in the NLPs of this study (12000 points" in line
+    grid = _shipped_with(tmp_path, "codesign_sprint100", "rk4_steps_per_interval = 8",
+                         "rk4_steps_per_interval = 8\ngrid = [3000, 3000]")  # 9e6 forward sprints to start from
+    line = one_error_line(rspopt("check", str(grid)), 2)
+    assert "solver.grid = [3000, 3000]: needs about 1.08e+12 RK4 steps in the 9000003 simulated sprints" in line
+    assert "[budget] max_rk4_steps = 1e+13" in line
+
+
+def test_every_shipped_problem_is_within_the_default_budget():
+    from rspopt.kinds.base import BUDGET
+    from rspopt.kinds.registry import KINDS
+    from rspopt.problem_file.load import load_problem
+
+    largest = 0.0
+    for path in sorted((REPO / "problems").glob("*.toml")):
+        try:
+            study = load_problem(path, base_dir=REPO)  # runs check_budget
+        except Exception as err:  # a problem whose measured data are not beside this clone
+            assert "file not found" in str(err), err
+            continue
+        base, points = (study.base, study.spec.n_points) if hasattr(study, "spec") else (study, None)
+        for c in KINDS[base.kind].cost(base, points) if KINDS[base.kind].cost else ():
+            if c.limit == "max_nlp_rk4_steps":
+                largest = max(largest, c.estimate)
+    # The default leaves about 10x over the largest shipped problem (see BUDGET's comment).
+    assert 5 <= BUDGET["max_nlp_rk4_steps"] / largest <= 20, largest
+
+
 # ------------------------------------------------------------------------------------------
 # Committed results hold no volatile values
 # ------------------------------------------------------------------------------------------
@@ -542,6 +609,38 @@ def test_solving_a_shipped_problem_again_changes_no_committed_file(tmp_path):
     assert "wall_time_s" not in summary and "solve_time_s" not in summary
     ignored = subprocess.run(["git", "check-ignore", "-q", "results/identify_overground/run.json"], cwd=REPO)
     assert ignored.returncode == 0
+
+
+@pytest.mark.slow  # 10-15 s on the shared 2-core machine: a 12-point study solved twice, a report rebuilt
+def test_a_study_solved_again_changes_no_committed_file_and_its_report_needs_no_database(tmp_path):
+    # A study's catalogue.sqlite records each point's worker, time and order of arrival, so it
+    # differs on every run; the committed catalogue.csv holds only the points and their results,
+    # and the report is built from it: a fresh clone, which has no database, builds the same one.
+    problem = forward_problem(tmp_path, name="kd", study=STUDY.format(nk=2))  # 12 points, ~4 s a run
+    folders = []
+    for i in (1, 2):
+        done = rspopt("solve", str(problem), "--results-dir", str(tmp_path / f"r{i}"), "--quiet")
+        assert done.returncode == 0, done.stderr
+        folders.append(tmp_path / f"r{i}" / "kd")
+    first, second = (tree_digest(f) for f in folders)
+    assert first.pop("run.json") != second.pop("run.json")
+    assert first.pop("catalogue.sqlite") != second.pop("catalogue.sqlite")  # the workers did differ
+    assert first == second and "catalogue.csv" in first
+    assert json.loads((folders[0] / "summary.json").read_text())["catalogue"] == "catalogue.csv"
+    assert "workers" not in (folders[0] / "summary.json").read_text()  # machine-dependent: in run.json
+    clone = folders[1]
+    (clone / "catalogue.sqlite").unlink()
+    for name in ("report.md", "report.html"):
+        (clone / name).unlink()
+    rebuilt = rspopt("report", str(clone))
+    assert rebuilt.returncode == 0, rebuilt.stderr
+    for name in ("report.md", "report.html"):
+        assert (clone / name).read_bytes() == (folders[0] / name).read_bytes(), name
+    assert "Best points" in (clone / "report.md").read_text()
+    for path, ignored in (("results/study_codesign_mass/catalogue.sqlite", 0),
+                          ("results/study_codesign_mass/catalogue.csv", 1)):
+        check = subprocess.run(["git", "check-ignore", "-q", "--no-index", path], cwd=REPO)
+        assert check.returncode == ignored, path
 
 
 # ------------------------------------------------------------------------------------------

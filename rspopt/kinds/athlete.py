@@ -13,6 +13,7 @@ This module is read by the report too, so the science is deferred (:mod:`rspopt.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping
@@ -37,7 +38,7 @@ from ..report.blocks import (
 )
 from ..runfolder import RunData, RunFolder
 from . import plausible
-from .base import Kind, Summary, Verdict, outcome, outcome_cell, outcome_words
+from .base import STANCES_PER_M, Cost, Kind, Summary, Verdict, nlp_cost, outcome, outcome_cell, outcome_words
 
 if TYPE_CHECKING:
     from ..gait.athlete_design import AthleteDesignConfig, AthleteDesignResult
@@ -776,6 +777,38 @@ def athlete_mod_label(name: str) -> str:
     return words.get(name, name)
 
 
+def cost(study: AthleteStudy, points: int | None = None) -> tuple[Cost, ...]:
+    """RK4 steps in the NLPs of the main job, about: each race NLP (the blades, the optimum, the
+    blade of the fastest race, the stiffness scan's races) has its stances (at most
+    :data:`STANCES_PER_M` a metre of the race) x shooting intervals x RK4 steps per interval; each
+    top-speed stride NLP (calibrations, predictions, each blade, the optimum, the scan, each robust
+    scenario's recalibration, co-design and blades, and the robust NLP over all scenarios) the
+    stances x intervals x RK4 steps of :class:`rspopt.gait.topspeed.AthleteStrideSettings`."""
+    cfg = study.config
+    blades, scales = len(cfg.blades), len(cfg.stiffness_scales)
+    measured = sum(b.measured_speed_m_per_s is not None for b in cfg.blades)
+    rs = cfg.race
+    length = (cfg.race_distance_m or 0.0) - cfg.race_start.distance_m
+    stances = math.ceil(max(length, 0.0) * STANCES_PER_M)
+    per_race = stances * rs.intervals_per_stance * rs.rk4_steps_per_interval
+    races = (blades + 2 + (blades * scales if cfg.race_scan else 0)) if cfg.race_distance_m else 0
+    ss = topspeed.AthleteStrideSettings()
+    per_stride = (sum(p.n_intervals for p in ss.schedule.phases if p.kind == "stance")
+                  * ss.transcription.rk4_steps_per_interval)
+    strides = (1 + 2 * measured * measured + blades * (1 + scales) + 1
+               + cfg.scenarios * (2 + blades) + cfg.scenarios)
+    r0 = race_mod.RaceSettings()
+    how = (f"run: {races} races of {per_race} RK4 steps ({stances} stances over {max(length, 0.0):g} m, at most "
+           f"{STANCES_PER_M:g} a metre, x {rs.intervals_per_stance} intervals x {rs.rk4_steps_per_interval} steps) "
+           f"and about {strides} top-speed strides of {per_stride}")
+    fields = [("race.distance_m", cfg.race_distance_m or 0.0, 100.0),
+              ("race.intervals_per_stance", rs.intervals_per_stance, r0.intervals_per_stance),
+              ("race.rk4_steps_per_interval", rs.rk4_steps_per_interval, r0.rk4_steps_per_interval),
+              ("scan.stiffness_scales", scales, 4), ("blades", blades, 3), ("robust.scenarios", cfg.scenarios, 6)]
+    total = per_race * races + per_stride * strides
+    return (nlp_cost(total, 1, how, fields),)
+
+
 KIND = Kind(name="athlete", parse=parse, run=run, summary=AthleteSummary, sections=athlete_sections,
-            objective_label="top speed (m/s)")
+            objective_label="top speed (m/s)", cost=cost)
 """The athlete kind's record in :data:`rspopt.kinds.registry.KINDS`."""

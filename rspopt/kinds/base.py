@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, Sequence, TypeVar
 
 import numpy as np
 
@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from ..runfolder import RunData
 
 __all__ = ["OUTCOMES", "INFEASIBLE_STATUSES", "LIMIT_STATUSES", "OUTCOME_SHORT", "outcome", "outcome_cell",
-           "outcome_words", "Verdict", "Summary", "PointOutcome", "PointEvaluator", "Study", "Cost", "BUDGET", "Kind",
+           "outcome_words", "Verdict", "Summary", "PointOutcome", "PointEvaluator", "Study", "Cost", "nlp_cost", "STANCES_PER_M", "BUDGET", "Kind",
            "keep_null"]
 
 S = TypeVar("S", bound="Summary")
@@ -269,6 +269,14 @@ BUDGET: Mapping[str, float] = MappingProxyType({
     # RK4 steps of a whole run or study: about 6e7 steps a second on one core, so 1e10 steps are
     # up to a few minutes (the estimate assumes every sprint runs until max_time_s).
     "max_rk4_steps": 1e10,
+    # RK4 steps in the NLPs of a gait run (codesign, sprint_codesign, athlete) or study, summed
+    # over the NLPs it builds and solves: per NLP, its stances x shooting intervals x RK4 steps per
+    # interval (the size of its symbolic graph, which CasADi differentiates twice and Ipopt
+    # evaluates at every iteration). The largest shipped problem, codesign_sprinter, is estimated
+    # at 4.2e4 (12 races of 3.2e3, stances counted at one a metre, and about 50 top-speed strides
+    # of 80); codesign_sprint100 at 3.2e3, study_codesign_mass at 1.7e3. 5e5 leaves a margin of 12x
+    # over the largest, and is already tens of minutes of derivative building and Ipopt solves.
+    "max_nlp_rk4_steps": 5e5,
 })
 """Default limits of a problem's work; a problem file raises them in its ``[budget]`` section."""
 
@@ -294,6 +302,26 @@ class Cost:
     what: str
     field: str
     value: Any
+
+
+STANCES_PER_M = 1.0
+"""Stances per metre of a sprint or race, to estimate the size of an NLP over its stances before
+the simulation that fixes their number: a sprinter's step is 1.1-1.5 m in the first metres out of
+the blocks and about 2.2 m at top speed (Mero, Komi & Gregor 1992), so one a metre is an upper
+estimate (a 100 m needs 45-50)."""
+
+
+def nlp_cost(rk4_steps_per_nlp: float, nlps: int, how: str,
+             fields: Sequence[tuple[str, float, float]]) -> Cost:
+    """The ``max_nlp_rk4_steps`` cost of a gait run: ``nlps`` NLPs of ``rk4_steps_per_nlp`` each.
+
+    ``fields`` are ``(field, value, default)`` of the problem-file fields the estimate grows
+    with; the error names the one furthest above its default (the one a user most likely set
+    too high), so that a product of several fields still points at its culprit.
+    """
+    field, value, _ = max(fields, key=lambda f: f[1] / f[2])
+    return Cost("max_nlp_rk4_steps", float(rk4_steps_per_nlp) * nlps, f"RK4 steps in the NLPs of this {how}",
+                field, value)
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,7 @@ from ..report.blocks import (
 )
 from ..runfolder import RunData, RunFolder
 from . import plausible
-from .base import Kind, PointOutcome, Summary, Verdict, outcome, outcome_words
+from .base import Cost, Kind, PointOutcome, Summary, Verdict, nlp_cost, outcome, outcome_words
 
 if TYPE_CHECKING:
     # gait.periodic calls what codesign_study returns a CodesignStudy; here it is its results.
@@ -62,6 +62,10 @@ plots = defer("rspopt.plots")
 
 __all__ = ["PeriodicCodesignStudy", "CodesignSummary", "parse", "run", "gait_outcome", "evaluate_point", "codesign_sections",
            "KIND"]
+
+
+K_SCAN_POINTS = 15
+"""Fixed-blade stiffnesses of the effort-over-K scan around the optimum (one stride NLP each)."""
 
 
 @dataclass(frozen=True)
@@ -310,7 +314,7 @@ def _stiffness_scan(prob: CodesignProblem, sol: GaitSolution, tr: GaitTranscript
     ended there, and the stiffer (or softer) points past it are reported without a stride
     (``None``) rather than solved to their iteration limits one by one."""
     K_lo, K_hi = prob.design.stiffness_bounds_n_per_m
-    Ks = np.linspace(max(K_lo, 0.5 * sol.K), min(K_hi, 1.5 * sol.K), 15)
+    Ks = np.linspace(max(K_lo, 0.5 * sol.K), min(K_hi, 1.5 * sol.K), K_SCAN_POINTS)
     eta = prob.design.loss_factor
     m = prob.gait.biped.mass_kg
 
@@ -613,7 +617,29 @@ def codesign_sections(data: RunData, summary: CodesignSummary) -> list[Section]:
                                                    "multistart", "identifiability"))
 
 
+def cost(study: PeriodicCodesignStudy, points: int | None = None) -> tuple[Cost, ...]:
+    """RK4 steps in the stride NLPs of a run (the optimum, the multi-start, each blade, the K scan,
+    the continuation) or of a study (one per point): per NLP, its stances x shooting intervals x
+    RK4 steps per interval."""
+    sch = study.problem.gait.schedule
+    steps = transcription.TranscriptionSettings().rk4_steps_per_interval
+    stances = [p for p in sch.phases if p.kind == "stance"]
+    n_int = stances[0].n_intervals
+    per_nlp = sum(p.n_intervals for p in stances) * steps
+    each = f"{per_nlp} RK4 steps each: {len(stances)} stances x {n_int} intervals x {steps} steps"
+    fields = [("gait.intervals_per_phase", n_int, 4)]
+    if points is not None:
+        return (nlp_cost(per_nlp, points, f"study ({points} points, one stride NLP each, {each})",
+                         fields + [("study.parameters", points, 100)]),)
+    cont = len(study.continuation[1]) if study.continuation else 0
+    nlps = 1 + study.n_starts + len(study.blades) + K_SCAN_POINTS + cont
+    how = (f"run ({nlps} stride NLPs: the optimum, {study.n_starts} starts, {len(study.blades)} blades, "
+           f"{K_SCAN_POINTS} of the K scan, {cont} of the continuation; {each})")
+    return (nlp_cost(per_nlp, nlps, how, fields + [("solver.n_starts", study.n_starts, 5),
+                                                   ("continuation.values", cont, 10), ("blades", len(study.blades), 5)]),)
+
+
 KIND = Kind(name="codesign", parse=parse, run=run, summary=CodesignSummary, sections=codesign_sections,
             evaluate_point=evaluate_point, objective_label="effort per metre (J/m)",
-            design_figures=(("K", "optimal blade K (N/m)"), ("D", "optimal blade D (N s/m)")))
+            design_figures=(("K", "optimal blade K (N/m)"), ("D", "optimal blade D (N s/m)")), cost=cost)
 """The codesign kind's record in :data:`rspopt.kinds.registry.KINDS`."""

@@ -47,7 +47,7 @@ from ..report.blocks import (
 )
 from ..runfolder import RunData, RunFolder
 from . import plausible
-from .base import Kind, PointOutcome, Summary, Verdict
+from .base import STANCES_PER_M, Cost, Kind, PointOutcome, Summary, Verdict, nlp_cost
 
 if TYPE_CHECKING:
     from ..gait.sprint import (
@@ -413,7 +413,44 @@ def sprint_codesign_sections(data: RunData, summary: SprintCodesignSummary) -> l
     return sections + generic_sections(data, skip=("comparison", "optimum", "sensitivity"))
 
 
+def cost(study: SprintCodesignStudy, points: int | None = None) -> tuple[Cost, ...]:
+    """RK4 steps in the sprint NLPs of a run (one per start, up to four per schedule hop) or of a
+    study (that many per point): per NLP, its stances (at most :data:`STANCES_PER_M` a metre) x
+    shooting intervals x RK4 steps per interval; and the forward simulator's RK4 steps, per sprint
+    (``max_time_s / dt_s``) and over the sprints (the start grid, each start, each blade)."""
+    st, disc = study.settings, study.settings.discretisation
+    distance = study.problem.finish_distance_m
+    stances = math.ceil(distance * STANCES_PER_M)
+    per_nlp = stances * disc.intervals_per_stance * disc.rk4_steps_per_interval
+    starts = st.n_starts if st.grid is not None else 1
+    per_run = starts + 4 * st.max_schedule_hops
+    nlps = per_run * (points or 1)
+    where = f"study ({points} points x {per_run} NLPs" if points is not None else f"run ({nlps} NLPs"
+    how = (f"{where}: {starts} starts, {st.max_schedule_hops} schedule hops of up to 4; {per_nlp} RK4 steps each: "
+           f"{stances} stances ({distance:g} m, at most {STANCES_PER_M:g} a metre) x {disc.intervals_per_stance} "
+           f"intervals x {disc.rk4_steps_per_interval} steps)")
+    d0 = sprint.SprintDiscretisation()
+    fields = [("solver.intervals_per_stance", disc.intervals_per_stance, d0.intervals_per_stance),
+              ("solver.rk4_steps_per_interval", disc.rk4_steps_per_interval, d0.rk4_steps_per_interval),
+              ("simulation.finish_distance_m", distance, 100.0), ("solver.n_starts", starts, 5),
+              ("solver.max_schedule_hops", st.max_schedule_hops, 5)]
+    if points is not None:
+        fields.append(("study.parameters", points, 100))
+    sim = st.simulation
+    per_sprint = math.ceil(sim.max_time_s / sim.dt_s)
+    grid = st.grid[0] * st.grid[1] if st.grid is not None else 0
+    sprints = (grid + starts + len(study.blades) + 4 * st.max_schedule_hops) * (points or 1)
+    dt = f"max_time_s / dt_s = {sim.max_time_s:g} / {sim.dt_s:g}"
+    return (nlp_cost(per_nlp, nlps, how, fields),
+            Cost("max_rk4_steps_per_sprint", per_sprint, f"RK4 steps in one sprint ({dt})", "simulation.dt_s", sim.dt_s),
+            Cost("max_rk4_steps", float(per_sprint) * sprints,
+                 f"RK4 steps in the {sprints} simulated sprints (the start grid, each start and blade), {dt} each",
+                 *(("solver.grid", list(st.grid)) if grid * (points or 1) > sprints / 2
+                   else ("simulation.dt_s", sim.dt_s))))
+
+
 KIND = Kind(name="sprint_codesign", parse=parse, run=run, summary=SprintCodesignSummary,
             sections=sprint_codesign_sections, evaluate_point=evaluate_point, objective_label="100 m time (s)",
-            design_figures=(("K_n_per_m", "optimal blade K (N/m)"), ("D_ns_per_m", "optimal blade D (N s/m)")))
+            design_figures=(("K_n_per_m", "optimal blade K (N/m)"), ("D_ns_per_m", "optimal blade D (N s/m)")),
+            cost=cost)
 """The sprint_codesign kind's record in :data:`rspopt.kinds.registry.KINDS`."""
