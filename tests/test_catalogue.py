@@ -147,5 +147,8 @@ def test_a_cut_or_foreign_export_is_an_input_error_naming_the_line(tmp_path):
     path.write_text("a,b\n1,2\n")
     with pytest.raises(InputError, match="not a study catalogue export"):
         read_export(path)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff" * 50)
+    with pytest.raises(InputError, match="not a study catalogue export"):
+        read_export(path)
     with pytest.raises(InputError, match="no such catalogue export"):
         read_export(tmp_path / "missing.csv")

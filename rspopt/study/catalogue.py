@@ -306,8 +306,11 @@ def read_export(path: str | Path) -> list[PointRecord]:
     path = Path(path)
     if not path.is_file():
         raise InputError("no such catalogue export", file=path)
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except (csv.Error, UnicodeDecodeError) as err:  # a NUL byte, a binary file
+        raise InputError(f"not a study catalogue export ({err})", file=path) from None
     header = rows[0] if rows else []
     if len(header) < 1 + len(_EXPORT_TAIL) or header[0] != "id" or tuple(header[-len(_EXPORT_TAIL):]) != _EXPORT_TAIL \
             or not all(h.startswith("p.") for h in header[1:-len(_EXPORT_TAIL)]):
@@ -321,8 +324,11 @@ def read_export(path: str | Path) -> list[PointRecord]:
                 raise ValueError(f"{len(row)} cells, the header has {len(header)}")
             *values, status, objective, error, figures = row[1:]
             params = {p: json.loads(v) for p, v in zip(paths, values) if v != ""}
+            figures = json.loads(figures)
+            if not isinstance(figures, dict):
+                raise ValueError("its figures are not a JSON object")
             out.append(PointRecord(int(row[0]), params, status, json.loads(objective) if objective else None,
-                                   json.loads(figures), error or None))
+                                   figures, error or None))
         except ValueError as err:  # json.JSONDecodeError is a ValueError
             raise InputError(f"line {line} is not a point of a study catalogue export ({err})", file=path) from None
     return out
