@@ -458,6 +458,14 @@ def test_one_coordinator_per_study(tmp_path):
         assert holder.stdout.readline().strip() == "locked"
         with pytest.raises(InputError, match="another rspopt process"):
             study_run._StudyFolder(tmp_path, "kd_study", overwrite=False, resume=True)
+        # A study being solved is not "interrupted", and --overwrite does not delete it under its
+        # coordinator (it used to: the folder was removed before the lock was tried).
+        staged = study_run.partial_folder(tmp_path, "kd_study") / "points.marker"
+        staged.write_text("kept")
+        for overwrite in (False, True):
+            with pytest.raises(InputError, match="another rspopt process is running this study now"):
+                study_run._StudyFolder(tmp_path, "kd_study", overwrite=overwrite, resume=False)
+        assert staged.read_text() == "kept"
     finally:
         holder.kill()
         holder.wait()

@@ -44,6 +44,21 @@ def partial_folder(results_dir: str | Path, name: str) -> Path:
     return Path(results_dir) / f".partial-{name}"
 
 
+def _refuse_if_running(staging: Path) -> None:
+    """An :class:`InputError` if a live coordinator holds the study's lock in ``staging``."""
+    try:
+        probe = open(staging / ".lock", "a")
+    except OSError:
+        return  # no lock file can be opened: no coordinator holds one
+    with probe:
+        try:
+            fcntl.lockf(probe, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InputError("another rspopt process is running this study now; wait for it to finish "
+                             "or stop it", file=staging) from None
+        fcntl.lockf(probe, fcntl.LOCK_UN)
+
+
 class _StudyFolder(RunFolder):
     """A run folder staged in the stable ``.partial-<name>/`` (kept on error, for ``--resume``)."""
 
@@ -51,6 +66,8 @@ class _StudyFolder(RunFolder):
         staging = partial_folder(results_dir, name)
         interrupted = staging.exists()
         super().__init__(results_dir, name, overwrite=overwrite, staging=staging)  # checks the final folder
+        if interrupted:  # or running: a study being solved now is neither resumed nor replaced
+            _refuse_if_running(staging)
         if interrupted and not resume:
             if not overwrite:
                 raise InputError("an interrupted study is staged here; pass --resume to continue it "
