@@ -294,7 +294,11 @@ def test_report_of_a_real_identification(identify_run):
         assert page.index("<h2>Identified legs (Eq. 1)</h2>") < fig < page.index("<h2>Force fit</h2>")
         assert [leg, f"{fit['force_error_pct_mean']:.1f} ± {fit['force_error_pct_sd']:.1f}",
                 "10.4 ± 6.5 (Sprinter 1E90)"] == next(r for r in rows if r and r[0] == leg)[:3]
-    assert "Data: synthetic" in text and ">OK<" in _body_before_first_section(page)
+    # OK, or OK with warnings that say only that the Table 1 SLIP's stances lie outside human ranges.
+    banner = _body_before_first_section(page)
+    assert "Data: synthetic" in text and (">OK<" in banner or (
+        "<b>OK, WITH WARNINGS</b>" in banner and summary["messages"]
+        and all("outside the human range" in m for m in summary["messages"]))), summary["messages"]
 
 
 def test_non_converged_solver_says_not_converged(tmp_path):
@@ -408,38 +412,38 @@ def _chromium() -> str | None:
 
 # Written into a copy of the page only: the reports themselves hold no script. The check says how
 # many images decoded and how many elements reach past the right edge of the 1200 px window
-# (a table's last columns cut off, a long word, a figure wider than the page), naming the first few;
-# it goes to the page's title and, when the page is one of several in frames, to the parent page.
-_CHECK = ("const im=[...document.images];"
+# (a table's last columns cut off, a long word, a figure wider than the page), naming the first few.
+_CHECK = ("function verdict(d){const im=[...d.images];"
           "const ok=im.filter(i=>i.complete&&i.naturalWidth>0).length;"
-          "const W=document.documentElement.clientWidth;"
-          "const bad=[...document.querySelectorAll('body *')].filter(e=>{const r=e.getBoundingClientRect();"
+          "const W=d.documentElement.clientWidth;"
+          "const bad=[...d.querySelectorAll('body *')].filter(e=>{const r=e.getBoundingClientRect();"
           "return r.width>0&&r.right>W+0.5;}).map(e=>e.tagName.toLowerCase()+' '+"
           "(e.textContent||'').trim().slice(0,30));"
-          "const wide=document.documentElement.scrollWidth>W?' PAGE '+document.documentElement.scrollWidth:'';"
-          "const verdict='IMAGES '+ok+'/'+im.length+' OVERFLOW '+bad.length+wide+"
-          "(bad.length?': '+bad.slice(0,3).join(' | '):'');")
-_IMAGE_CHECK = ("<script>window.addEventListener('load',()=>{" + _CHECK +
-                "document.title=verdict;if(window.parent!==window)"
-                "window.parent.postMessage({id:location.hash.slice(1),verdict:verdict},'*');});</script>")
-# The parent of several pages, each in a 1200 x 3000 px frame, as wide as the window: it collects
-# the pages' verdicts (postMessage works between file:// documents, which are all of distinct
-# origins) and writes them into its title once all have reported.
+          "const wide=d.documentElement.scrollWidth>W?' PAGE '+d.documentElement.scrollWidth:'';"
+          "return 'IMAGES '+ok+'/'+im.length+' OVERFLOW '+bad.length+wide+"
+          "(bad.length?': '+bad.slice(0,3).join(' | '):'');}")
+_IMAGE_CHECK = "<script>" + _CHECK + "window.addEventListener('load',()=>{document.title=verdict(document);});</script>"
+# Several pages at once, each in a 1200 x 3000 px frame as wide as the window. The parent's load
+# event comes after every frame and its images have loaded; it then checks each frame's document
+# (file:// pages may reach each other only with --allow-file-access-from-files) and writes the
+# verdicts into its title, synchronously, so nothing is left pending when the page is dumped.
 _FRAMES = ("<!doctype html><html><head><title>WAITING</title><style>body{{margin:0}}"
            "iframe{{display:block;width:1200px;height:3000px;border:0}}</style></head><body>{frames}"
-           "<script>const got={{}};window.addEventListener('message',e=>{{got[e.data.id]=e.data.verdict;"
-           "if(Object.keys(got).length=={n})document.title=JSON.stringify(got);}});</script></body></html>")
+           "<script>" + _CHECK.replace("{", "{{").replace("}", "}}") +
+           "window.addEventListener('load',()=>{{const got={{}};for(const f of document.querySelectorAll('iframe'))"
+           "{{try{{got[f.dataset.id]=verdict(f.contentDocument);}}catch(e){{got[f.dataset.id]='UNREADABLE '+e;}}}}"
+           "document.title=JSON.stringify(got);}});</script></body></html>")
 
 
-def _chromium_command(url: str, shot: Path, profile: Path, height_px: int = 3000) -> list[str]:
+def _chromium_command(url: str, shot: Path, profile: Path, *extra: str) -> list[str]:
     browser = _chromium()
     if browser is None:
         pytest.skip("chromium is not installed (Debian: apt-get install chromium); report not opened in a browser")
     return [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
             "--disable-background-networking", "--disable-component-update", "--disable-sync",
             f"--user-data-dir={profile}", "--host-resolver-rules=MAP * ~NOTFOUND",  # no network at all
-            f"--window-size=1200,{height_px}", f"--screenshot={shot}", "--virtual-time-budget=5000", "--dump-dom",
-            url]
+            "--window-size=1200,3000", f"--screenshot={shot}", "--virtual-time-budget=5000", "--dump-dom",
+            *extra, url]
 
 
 def _title(dom: str) -> str:
@@ -464,13 +468,11 @@ def _open_all_in_chromium(pages: list[Path], tmp: Path) -> tuple[dict[str, str],
     its run folder's name, and the screenshot path."""
     frames = []
     for page in pages:
-        probe = page.parent / "probe.html"  # next to the page: its figures are found as they are
-        probe.write_text(page.read_text().replace("</body>", _IMAGE_CHECK + "</body>"))
-        frames.append(f'<iframe src="{probe.as_uri()}#{page.parent.name}"></iframe>')
+        frames.append(f'<iframe data-id="{page.parent.name}" src="{page.as_uri()}"></iframe>')
     parent = tmp / "frames.html"
     parent.write_text(_FRAMES.format(frames="".join(frames), n=len(pages)))
     shot = tmp / "frames.png"
-    done = subprocess.run(_chromium_command(parent.as_uri(), shot, tmp / "profile"),
+    done = subprocess.run(_chromium_command(parent.as_uri(), shot, tmp / "profile", "--allow-file-access-from-files"),
                           capture_output=True, text=True, timeout=180)
     assert done.returncode == 0, done.stderr[-2000:]
     title = _title(done.stdout).replace("&quot;", '"').replace("&amp;", "&")
@@ -505,15 +507,9 @@ COMMITTED_REPORTS = sorted((Path(__file__).resolve().parents[1] / "results").glo
 
 @pytest.fixture(scope="module")
 def committed_reports_in_chromium(tmp_path_factory) -> tuple[dict[str, str], Path]:
-    """Every committed report opened in one browser (copies of their folders, so that the probe
-    pages written next to them stay out of results/): each report's verdict and the screenshot."""
-    tmp = tmp_path_factory.mktemp("browser")
-    copies = []
-    for page in COMMITTED_REPORTS:
-        run = tmp / "runs" / page.parent.name
-        shutil.copytree(page.parent, run, copy_function=lambda src, dst: os.symlink(os.path.abspath(src), dst))
-        copies.append(run / "report.html")
-    return _open_all_in_chromium(copies, tmp)
+    """Every committed report opened in one browser (read as they are: nothing is written next to
+    them): each report's verdict and the screenshot."""
+    return _open_all_in_chromium(COMMITTED_REPORTS, tmp_path_factory.mktemp("browser"))
 
 
 @pytest.mark.slow  # a browser: about 3 s for all reports

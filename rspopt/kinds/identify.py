@@ -39,6 +39,7 @@ from ..report.blocks import (
     plus_minus,
 )
 from ..runfolder import RunData, RunFolder
+from . import plausible
 from .base import Kind, Summary, Verdict, keep_null
 
 if TYPE_CHECKING:
@@ -233,6 +234,7 @@ def run(study: IdentifyStudy, out: RunFolder, *, progress: Progress = QUIET) -> 
                       "subject": {"mass_kg": mass, "mass_given": True,
                                   "prosthetic_side": study.subject.prosthetic_side or "none", "name": study.subject.name}}
     legs, recovered, n_stances = {}, {}, {}
+    checks: list[plausible.Check] = []
     for leg, fit in fits.items():
         found = fit.as_dict()
         if leg in truth_of:
@@ -243,6 +245,13 @@ def run(study: IdentifyStudy, out: RunFolder, *, progress: Progress = QUIET) -> 
             messages.append(f"{leg} leg: the 95 % interval is not reliable: {fit.interval_note}")
         mine = [s for s in stances if s.leg == leg]
         n_stances[leg] = len(mine)
+        # Data outside what humans do point at the data (a wrong mass, rate or unit), not the athlete.
+        contact_s = [float(s.t_s[-1] - s.t_s[0]) for s in mine]
+        peak_bw = max((float(np.max(np.linalg.norm(s.grf_n, axis=1))) for s in mine), default=None)
+        checks += [("shortest ground contact", plausible.CONTACT_TIME, f"{leg} leg", min(contact_s, default=None)),
+                   ("longest ground contact", plausible.CONTACT_TIME, f"{leg} leg", max(contact_s, default=None)),
+                   ("peak ground reaction force", plausible.PEAK_FORCE, f"{leg} leg",
+                    None if peak_bw is None else peak_bw / (mass * plausible.GRAVITY_M_PER_S2))]
         # The paper's step B check (Fig. 4): the identified SLIP re-run over each measured stance.
         err_mm = flow.com_errors_mm(mine, replays[leg])
         found["com_error_mm_mean"] = float(np.mean(err_mm))
@@ -265,6 +274,7 @@ def run(study: IdentifyStudy, out: RunFolder, *, progress: Progress = QUIET) -> 
     out.write_text("ipopt.log", "".join(f.ipopt_log.replace("== Eq. 1", f"== {leg} leg: Eq. 1", 1)
                                         for leg, f in fits.items()))
     data_entry["n_stances"] = n_stances
+    messages += plausible.warnings_for(checks)
     return IdentifySummary(
         kind=study.kind, name=study.name, description=study.description, messages=tuple(messages),
         success=all(f.success for f in fits.values()), legs=legs, truth=truth_of or None, recovered_vs_true=recovered or None,
