@@ -271,6 +271,20 @@ def test_a_thin_leg_assignment_is_a_warning_per_stance(slip_run, tmp_path, capsy
     assert "OK, WITH WARNINGS" in report and "below the 10 cm that needs a look" in report
 
 
+def test_forces_too_large_for_the_given_mass_are_a_warning_with_the_human_range(slip_run, tmp_path, capsys):
+    # The trial's forces are a 66.5 kg runner's; a mass typed as 20 kg makes them 9-10 body
+    # weights, more than any sprinter applies: the run says so, with the range and its source.
+    c3d = _slip_trial(tmp_path, slip_run)
+    for mass, warned in (("66.5", False), ("20", True)):
+        p = _slip_problem(tmp_path, c3d, 'markers = ["LPelvis", "RPelvis"]', mass=mass)
+        assert _solve(p, tmp_path / mass, capsys)[0] == 0
+        s = json.loads((tmp_path / mass / "slip" / "summary.json").read_text())
+        force = [m for m in s["messages"] if m.startswith("peak ground reaction force")]
+        assert bool(force) == warned, s["messages"]
+        if warned:
+            assert "body weights (prosthetic leg)" in force[0] and "Clark & Weyand 2014" in force[0]
+
+
 def test_two_stances_per_leg_give_an_interval_flagged_as_unreliable(sprinter, tmp_path, capsys):
     # Before: K 12.87 [12.87-17.05] kN/m from 2 stances, with no warning.
     data = synthetic_dataset(SyntheticConfig(n_stances_per_leg=2, seed=3, force_noise_n=20.0, com_noise_m=2e-3),
