@@ -271,6 +271,7 @@ def test_a_thin_leg_assignment_is_a_warning_per_stance(slip_run, tmp_path, capsy
     assert "OK, WITH WARNINGS" in report and "below the 10 cm that needs a look" in report
 
 
+@pytest.mark.slow  # about 4 s: two identifications of a whole trial
 def test_forces_too_large_for_the_given_mass_are_a_warning_with_the_human_range(slip_run, tmp_path, capsys):
     # The trial's forces are a 66.5 kg runner's; a mass typed as 20 kg makes them 9-10 body
     # weights, more than any sprinter applies: the run says so, with the range and its source.
