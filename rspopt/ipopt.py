@@ -39,6 +39,7 @@ __all__ = [
     "converged",
     "iteration_log",
     "nlp_derivatives",
+    "nlp_parameter_derivatives",
     "ipopt_options",
     "solve_nlp",
     "violation",
@@ -176,13 +177,15 @@ def build_solver(name: str, nlp: Mapping[str, Any], options: Mapping[str, Any]) 
         return ca.nlpsol(name, "ipopt", dict(nlp), dict(options))
 
 
-def nlp_derivatives(nlp: Mapping[str, Any]) -> dict[str, "ca.Function"]:
+def nlp_derivatives(nlp: Mapping[str, Any], *, expand: bool = True) -> dict[str, "ca.Function"]:
     """Ipopt's derivative functions of ``nlp``, to pass as ``nlpsol`` options (``grad_f``, ``jac_g``, ``hess_lag``).
 
     Generated on ``nlp``'s own graph (an MX graph that calls one mapped function differentiates
     that function once, not every copy of it) and then expanded to SX, whose evaluation is
     cheaper than MX's. Built once per NLP, they serve every solver of it (cold and warm), which
-    then generates no derivatives of its own.
+    then generates no derivatives of its own. ``expand=False`` keeps the MX graph: for functions
+    evaluated once or twice (a sensitivity's), where the expansion costs more than it saves (on
+    the unrolled 100 m sprint NLP: 8 s to expand the Hessian, 0.14 s to evaluate it as MX).
     """
     import casadi as ca  # deferred, as in build_solver
 
@@ -198,7 +201,29 @@ def nlp_derivatives(nlp: Mapping[str, Any]) -> dict[str, "ca.Function"]:
             "hess_lag": ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [hess], [*names, "lam_f", "lam_g"],
                                     ["triu_hess_gamma_x_x"]),
         }
-        return {name: fn.expand() for name, fn in out.items()}
+        return {name: fn.expand() for name, fn in out.items()} if expand else out
+
+
+def nlp_parameter_derivatives(nlp: Mapping[str, Any], *, expand: bool = True) -> "ca.Function":
+    """The derivatives of ``nlp`` in its parameters that a sensitivity needs and Ipopt does not.
+
+    A :class:`casadi.Function` ``(x, p, lam_g) -> (jac_grad_x_lag_p, jac_g_p, jac_f_p)``: the
+    mixed second derivative of the Lagrangian ``f + lam_g' g`` (``n_x`` by ``n_p``), and the
+    parameter Jacobians of ``g`` and ``f``. Together with :func:`nlp_derivatives` (Hessian,
+    constraint Jacobian and gradient in ``x``) it is the whole KKT system of
+    :func:`rspopt.gait.sensitivity.optimum_sensitivity`. Generated on ``nlp``'s own graph and
+    expanded to SX unless ``expand=False``, as :func:`nlp_derivatives`; ``n_p`` directions only,
+    so it is cheap next to the Hessian.
+    """
+    import casadi as ca  # deferred, as in build_solver
+
+    with timed("derivatives"):
+        x, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        lam_g = type(x).sym("lam_g", g.numel())
+        grad_lag = ca.gradient(f + ca.dot(lam_g, g), x)
+        fn = ca.Function("nlp_kkt_p", [x, p, lam_g], [ca.jacobian(grad_lag, p), ca.jacobian(g, p), ca.jacobian(f, p)],
+                         ["x", "p", "lam_g"], ["jac_grad_x_lag_p", "jac_g_p", "jac_f_p"])
+        return fn.expand() if expand else fn
 
 
 def solve_nlp(solver: "ca.Function", *, x0: Any, tolerance: float, p: Any = None, lbx: Any = None, ubx: Any = None,

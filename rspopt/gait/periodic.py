@@ -198,15 +198,14 @@ def identifiability(
         Emit :class:`FlatOptimumWarning` when the optimum is flat.
     """
     nlp = transcription
-    sym = nlp.nlp
-    z, p = sym["x"], sym["p"]
-    lam = ca.SX.sym("lam", sym["g"].numel())
-    lag = sym["f"] + ca.dot(lam, sym["g"])
-    hess = ca.Function("h", [z, p, lam], [ca.hessian(lag, z)[0], ca.jacobian(sym["g"], z)])
+    # The stride solvers' own Hessian (upper triangle) and Jacobian: nothing differentiated again.
+    fns = nlp.derivative_functions()
     pv = nlp.parameters(problem, design)
-    H, J = (np.array(v) for v in hess(solution.x, pv, solution.lam_g))
+    gval, J = fns["jac_g"](solution.x, pv)
+    H_upper = np.array(ca.densify(fns["hess_lag"](solution.x, pv, 1.0, solution.lam_g)))
+    H = H_upper + np.triu(H_upper, 1).T
+    J, gval = np.array(ca.densify(J)), np.array(gval).ravel()
     lbx, ubx, lbg, ubg = nlp.bounds(problem, design)
-    gval = np.array(ca.Function("g", [z, p], [sym["g"]])(solution.x, pv)).ravel()
     tol = 1e-7
     rows, act_fam = [], set()
     for family, sl in nlp.constraint_rows():
@@ -222,17 +221,18 @@ def identifiability(
         for k in range(sl.start, sl.stop):
             names[k] = name
     act_b = []
-    for k in range(z.numel()):
+    n_x = J.shape[1]
+    for k in range(n_x):
         fixed = lbx[k] == ubx[k]
         at_lo = abs(solution.x[k] - lbx[k]) < 1e-7
         at_hi = abs(solution.x[k] - ubx[k]) < 1e-7
         if fixed or at_lo or at_hi:
-            e = np.zeros(z.numel())
+            e = np.zeros(n_x)
             e[k] = 1.0
             rows.append(e)
             if not fixed and not names[k].startswith("S:"):
                 act_b.append(f"{names[k]}@{'lower' if at_lo else 'upper'}")
-    A = np.array(rows) if rows else np.zeros((0, z.numel()))
+    A = np.array(rows) if rows else np.zeros((0, n_x))
     _, sv, vt = np.linalg.svd(A)
     rank = int((sv > 1e-9 * max(sv.max(initial=1.0), 1.0)).sum())
     Z = vt[rank:].T
@@ -413,13 +413,15 @@ def codesign_sensitivity(
     nlp = ParametricNLP(nlp_sym["x"], nlp_sym["p"], nlp_sym["f"], nlp_sym["g"],
                         *transcription.bounds(problem.gait, problem.design), x0=solution.x)
     p0 = transcription.parameters(problem.gait, problem.design)
-    # Re-solve tightly from the optimum so the KKT system holds to high accuracy.
-    tight = ParametricSolver(nlp, warm_start=True).solve(p0, x0=solution.x, lam_g0=solution.lam_g,
-                                                          lam_x0=solution.lam_x).require_success()
+    # Re-solve tightly from the optimum so the KKT system holds to high accuracy, with the stride
+    # solvers' own derivative functions (none generated again).
+    derivs = transcription.sensitivity_derivatives()
+    tight = ParametricSolver(nlp, warm_start=True, derivatives=derivs).solve(
+        p0, x0=solution.x, lam_g0=solution.lam_g, lam_x0=solution.lam_x).require_success()
     xs = transcription.variable_slices()
     scales = transcription.variable_scales()
     k, d, k_int = xs["K:prosthetic"].start, xs["D:prosthetic"].start, xs["K:intact"].start
-    sens = optimum_sensitivity(nlp, tight, bounds=[("x", k_int)])
+    sens = optimum_sensitivity(nlp, tight, bounds=[("x", k_int)], derivatives=derivs)
     p_slices = transcription.parameter_slices()
     out = {}
     for name, p_name in _SENSITIVITY_PARAMETERS.items():

@@ -19,6 +19,12 @@ nonzero multiplier. Differentiating stationarity and the active constraints give
 with ``H`` the Hessian of the Lagrangian ``L = f + lam_g' g`` and ``J_A`` the Jacobian of the
 active rows (an active variable bound is a row of the identity, with zero right-hand side). The
 derivative of the optimal objective is the envelope theorem, ``df*/dp = dL/dp`` at fixed ``x``.
+``H``, ``J`` and the gradient are the functions Ipopt takes (:func:`rspopt.ipopt.nlp_derivatives`),
+with the parameter derivatives of :func:`rspopt.ipopt.nlp_parameter_derivatives`
+(:func:`sensitivity_derivatives`): an NLP that is solved many times and then differentiated
+passes its solvers' own functions (``derivatives=``, e.g.
+:meth:`rspopt.gait.transcription.GaitTranscription.sensitivity_derivatives`) instead of
+generating the same symbolic derivatives again.
 A constraint that sits on its bound with a (nearly) zero multiplier is *weakly active*: the
 derivative may then be one-sided, and :attr:`NLPSensitivity.weakly_active` lists it.
 """
@@ -35,7 +41,7 @@ import scipy.sparse.linalg as spla
 
 from ..errors import InputError, SolverFailure
 from ..accounting import timed
-from ..ipopt import build_solver, converged, ipopt_options, solve_nlp
+from ..ipopt import build_solver, converged, ipopt_options, nlp_derivatives, nlp_parameter_derivatives, solve_nlp
 
 __all__ = [
     "ParametricNLP",
@@ -43,6 +49,7 @@ __all__ = [
     "NLPSensitivity",
     "ParametricSolver",
     "optimum_sensitivity",
+    "sensitivity_derivatives",
     "finite_difference_sensitivity",
     "from_solution",
 ]
@@ -50,6 +57,8 @@ __all__ = [
 # Largest constraint violation of a successful parametric solve (the NLP's own units).
 _TOLERANCE = 1e-6
 
+# The derivative functions Ipopt takes as nlpsol options (the rest are the sensitivity's own).
+_IPOPT_DERIVATIVES = ("grad_f", "jac_g", "hess_lag")
 
 
 @dataclass(frozen=True)
@@ -94,6 +103,38 @@ class ParametricNLP:
     def of(cls, nlp: Any) -> "ParametricNLP":
         """Wrap any object with ``x, p, f, g, lbx, ubx, lbg, ubg`` (and optionally ``x0``) attributes."""
         return cls(nlp.x, nlp.p, nlp.f, nlp.g, nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg, getattr(nlp, "x0", None))
+
+    def symbolic(self) -> dict[str, Any]:
+        """CasADi's ``{"x", "p", "f", "g"}`` of this NLP."""
+        return {"x": self.x, "p": self.p, "f": self.f, "g": self.g}
+
+
+def sensitivity_derivatives(nlp: Any, *, ipopt_derivatives: dict[str, ca.Function] | None = None
+                            ) -> dict[str, ca.Function]:
+    """Every derivative function of a KKT sensitivity: Ipopt's three and the parameter one.
+
+    Parameters
+    ----------
+    nlp:
+        A :class:`ParametricNLP` or CasADi's ``{"x", "p", "f", "g"}`` (any graph of the NLP:
+        the functions take numbers, so an MX graph and its SX expansion give the same ones).
+    ipopt_derivatives:
+        ``grad_f``, ``jac_g`` and ``hess_lag`` already built for this NLP
+        (:func:`rspopt.ipopt.nlp_derivatives`, e.g. those its solvers use): reused, not generated
+        again.
+
+    Returns
+    -------
+    dict
+        ``grad_f``, ``jac_g``, ``hess_lag`` (as :func:`rspopt.ipopt.nlp_derivatives`) and
+        ``kkt_p`` (:func:`rspopt.ipopt.nlp_parameter_derivatives`), for ``derivatives=`` of
+        :class:`ParametricSolver` and :func:`optimum_sensitivity`.
+    """
+    sym = nlp.symbolic() if isinstance(nlp, ParametricNLP) else nlp
+    # What is built here is evaluated once per sensitivity: kept on the NLP's own graph, since
+    # expanding a large MX graph to SX costs far more than one evaluation saves.
+    base = dict(ipopt_derivatives) if ipopt_derivatives else nlp_derivatives(sym, expand=False)
+    return {**{k: base[k] for k in _IPOPT_DERIVATIVES}, "kkt_p": nlp_parameter_derivatives(sym, expand=False)}
 
 
 @dataclass(frozen=True)
@@ -143,16 +184,22 @@ class ParametricSolver:
         Start Ipopt from the given multipliers with a small barrier parameter (for re-solves near
         a known solution, as finite differences and continuation do). Without multipliers in
         :meth:`solve` the solve is then a poor cold start: keep it False for those.
+    derivatives:
+        Ipopt's derivative functions of this NLP (``grad_f``, ``jac_g``, ``hess_lag``), so that
+        the solver generates none of its own: those its other solvers use (expanded to SX, as
+        :func:`rspopt.ipopt.nlp_derivatives` makes them; extra entries are ignored).
     """
 
     def __init__(self, nlp: ParametricNLP, *, ipopt: dict | None = None, expand: bool = False,
-                 warm_start: bool = False) -> None:
+                 warm_start: bool = False, derivatives: dict[str, ca.Function] | None = None) -> None:
         self.nlp = nlp
         # Finite differences need tight solves: tol 1e-12 unless the caller says otherwise.
         extra = {k: v for k, v in (ipopt or {}).items() if k not in ("tol", "max_iter")}
         opts = ipopt_options(tol=(ipopt or {}).get("tol", 1e-12), max_iter=(ipopt or {}).get("max_iter", 500),
                              warm_start_mu=1e-7 if warm_start else None, expand=expand, extra=extra)
-        self._solver = build_solver("parametric", {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g}, opts)
+        if derivatives:
+            opts.update({k: derivatives[k] for k in _IPOPT_DERIVATIVES})
+        self._solver = build_solver("parametric", nlp.symbolic(), opts)
 
     def solve(self, p: Sequence[float], *, x0: np.ndarray | None = None, lam_g0: np.ndarray | None = None,
               lam_x0: np.ndarray | None = None) -> ParametricSolution:
@@ -213,18 +260,6 @@ class NLPSensitivity:
     kkt_residual: float = 0.0
 
 
-def _kkt_function(nlp: ParametricNLP) -> ca.Function:
-    lam = type(nlp.x).sym("lam_g", nlp.g.numel())
-    lag = nlp.f + ca.dot(lam, nlp.g)
-    gx = ca.gradient(lag, nlp.x)
-    H = ca.jacobian(gx, nlp.x)
-    return ca.Function(
-        "kkt", [nlp.x, nlp.p, lam],
-        [H, ca.jacobian(gx, nlp.p), ca.jacobian(nlp.g, nlp.x), ca.jacobian(nlp.g, nlp.p),
-         ca.gradient(nlp.f, nlp.x), ca.jacobian(nlp.f, nlp.p), ca.jacobian(lag, nlp.p), nlp.g],
-    )
-
-
 def _sparse(m: ca.DM) -> sp.csc_matrix:
     return sp.csc_matrix(m.sparse()) if m.numel() else sp.csc_matrix(m.shape)
 
@@ -237,6 +272,7 @@ def optimum_sensitivity(
     primal_tol: float = 1e-6,
     weak_tol: float = 1e-4,
     bounds: Sequence[tuple[str, int]] = (),
+    derivatives: dict[str, ca.Function] | None = None,
 ) -> NLPSensitivity:
     """Parametric sensitivities of a (successful) solution, with active-set handling.
 
@@ -255,6 +291,9 @@ def optimum_sensitivity(
     bounds:
         ``(kind, index)`` pairs (``"g"`` for a row of ``g``, ``"x"`` for a variable) whose
         *active* bound to differentiate ``x*`` by (columns of ``dx_dbounds``; zero if inactive).
+    derivatives:
+        The NLP's derivative functions (:func:`sensitivity_derivatives`), when they were built
+        already (for its solvers); default: built here.
 
     Examples
     --------
@@ -266,12 +305,18 @@ def optimum_sensitivity(
     """
     solution.require_success()
     x, p, lam_g, lam_x = solution.x, solution.p, solution.lam_g, solution.lam_x
-    with timed("derivatives"):
-        kkt = _kkt_function(nlp)
+    fns = derivatives or sensitivity_derivatives(nlp)
     with timed("solver"):  # the KKT system's matrices: the sensitivity's share of the numerics
-        H, Hxp, J, Jp, gfx, gfp, glp, gv = kkt(x, p, lam_g)
-    H, Hxp, J, Jp = _sparse(H), _sparse(Hxp), _sparse(J), _sparse(Jp)
+        _, gfx = fns["grad_f"](x, p)
+        gv, J = fns["jac_g"](x, p)
+        H_upper = fns["hess_lag"](x, p, 1.0, lam_g)  # Ipopt's upper triangle of the Lagrangian's Hessian
+        Hxp, Jp, gfp = fns["kkt_p"](x, p, lam_g)
+    H_upper = _sparse(H_upper)
+    H = (H_upper + sp.triu(H_upper, k=1).T).tocsc()
+    Hxp, J, Jp = _sparse(Hxp), _sparse(J), _sparse(Jp)
     gv = np.array(gv).ravel()
+    gfp = np.array(ca.densify(gfp)).ravel()
+    glp = gfp + Jp.T @ lam_g  # dL/dp at fixed x
     eq = nlp.lbg == nlp.ubg
     # Active: on the bound (within primal_tol) with a nonzero multiplier. An interior-point
     # multiplier of a row off its bound is an artefact of the barrier and must not count.
@@ -311,13 +356,13 @@ def optimum_sensitivity(
     res = np.linalg.norm(K @ sol - rhs) / max(np.linalg.norm(rhs), 1e-300)
     dx = sol[:nx, :npar]
     dx_db = sol[:nx, npar:]
-    df_env = np.array(glp).ravel()
+    df_env = glp
     # Envelope theorem for bounds: d f*/d b = -lambda for the bound a row or variable sits on.
     df_dbg = np.zeros(lam_g.size)
     df_dbg[act_g] = -lam_g[act_g]
     df_dbx = np.zeros(lam_x.size)
     df_dbx[act_x] = -lam_x[act_x]
-    df_chain = np.array(gfp).ravel() + np.array(gfx).ravel() @ dx
+    df_chain = gfp + np.array(ca.densify(gfx)).ravel() @ dx
     return NLPSensitivity(
         p=p.copy(), f=solution.f, df_dp=df_env, df_dp_chain=df_chain, dx_dp=dx,
         df_dbound_g=df_dbg, df_dbound_x=df_dbx, dx_dbounds=dx_db,

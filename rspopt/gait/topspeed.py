@@ -332,11 +332,14 @@ def limit_sensitivity(problem: PeriodicGaitProblem, solution: GaitSolution, *, n
     sym = tr.nlp
     para = ParametricNLP(sym["x"], sym["p"], sym["f"], sym["g"], *tr.bounds(problem, design), x0=solution.x)
     p0 = tr.parameters(problem, design)
-    tight = ParametricSolver(para, warm_start=True).solve(p0, x0=solution.x, lam_g0=solution.lam_g,
-                                                           lam_x0=solution.lam_x).require_success()
+    # The stride solvers' own derivative functions: neither the re-solve nor the KKT system
+    # generates the Lagrangian's Hessian again.
+    derivs = tr.sensitivity_derivatives()
+    tight = ParametricSolver(para, warm_start=True, derivatives=derivs).solve(
+        p0, x0=solution.x, lam_g0=solution.lam_g, lam_x0=solution.lam_x).require_success()
     xs, sc, ps = tr.variable_slices(), tr.variable_scales(), tr.parameter_slices()
     i_F = xs["force_limit:intact"].start
-    sens = optimum_sensitivity(para, tight, bounds=[("x", i_F)])
+    sens = optimum_sensitivity(para, tight, bounds=[("x", i_F)], derivatives=derivs)
     w = problem.objective.speed_weight
     # The objective is -w v + (terms that are zero at a top-speed optimum), so dv/dp = -df/dp / w.
     names = [*LIMIT_NAMES, "intact_force_limit_n"]

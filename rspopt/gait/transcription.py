@@ -39,7 +39,8 @@ import casadi as ca
 import numpy as np
 
 from ..errors import InputError, is_number
-from ..ipopt import NlpResult, build_solver, converged, ipopt_options, nlp_derivatives, solve_nlp, violation
+from ..ipopt import (NlpResult, build_solver, converged, ipopt_options, nlp_derivatives, nlp_parameter_derivatives,
+                     solve_nlp, violation)
 from ..params import Biped, LegParams
 from ..slip.dynamics import stance_rhs_function
 from ..slip.simulate import InitialState, SimulationSettings, simulate_sprint
@@ -173,7 +174,7 @@ class GaitTranscription:
 
         # Every stance shooting interval of the stride in one mapped call, so that building the
         # solvers differentiates one interval rather than every copy of it in an unrolled graph
-        # (the same arithmetic, step by step; see _derivative_functions for the evaluation).
+        # (the same arithmetic, step by step; see derivative_functions for the evaluation).
         p_st, first, starts, pars, durs, k = {}, {}, [], [], [], 0
         for i, ph in enumerate(sch.phases):
             if ph.kind == "stance":
@@ -294,6 +295,7 @@ class GaitTranscription:
              ca.vertcat(*[L0[l] for l in legs])])
         self._n_force = {l: ca.vertcat(*forces[l]).numel() for l in legs}
         self._derivatives: dict[str, ca.Function] = {}
+        self._kkt_p: ca.Function | None = None
 
     def _solver(self, warm: bool) -> ca.Function:
         if warm not in self._solvers:
@@ -304,11 +306,11 @@ class GaitTranscription:
                                  **({"warm_start_mu": 1e-6} if warm else {}))
             if not warm:
                 opts["ipopt"]["mu_init"] = self.settings.mu_init
-            opts.update(self._derivative_functions())
+            opts.update(self.derivative_functions())
             self._solvers[warm] = build_solver("gait", self._nlp, opts)
         return self._solvers[warm]
 
-    def _derivative_functions(self) -> dict[str, ca.Function]:
+    def derivative_functions(self) -> dict[str, ca.Function]:
         """Gradient, Jacobian and Hessian of the Lagrangian, generated once for every solver of this NLP.
 
         Generated on the MX graph (one interval differentiated) and expanded to SX: SX evaluates
@@ -318,6 +320,17 @@ class GaitTranscription:
         if not self._derivatives:
             self._derivatives = nlp_derivatives(self._nlp)
         return self._derivatives
+
+    def sensitivity_derivatives(self) -> dict[str, ca.Function]:
+        """:meth:`derivative_functions` and the parameter derivatives of a KKT sensitivity (``kkt_p``).
+
+        For :func:`rspopt.gait.sensitivity.optimum_sensitivity` and its tight re-solve: the
+        Hessian, Jacobian and gradient are the stride solvers' own, so a sensitivity generates
+        only its ``n_p`` parameter directions (once per NLP, on the MX graph like the others).
+        """
+        if self._kkt_p is None:
+            self._kkt_p = nlp_parameter_derivatives(self._nlp, expand=False)
+        return {**self.derivative_functions(), "kkt_p": self._kkt_p}
 
     # ------------------------------------------------------------------ data in
     def _check(self, problem: PeriodicGaitProblem) -> None:
@@ -699,7 +712,7 @@ class GaitTranscription:
     def constraint_jacobian(self, solution: GaitSolution, problem: PeriodicGaitProblem,
                             design: BladeDesign | None = None) -> np.ndarray:
         """Dense Jacobian of all constraints with respect to the raw decision vector."""
-        jac_g = self._derivative_functions()["jac_g"]
+        jac_g = self.derivative_functions()["jac_g"]
         return np.array(ca.densify(jac_g(solution.x, self.parameters(problem, design))[1]))
 
     @property
