@@ -9,6 +9,9 @@ solves, building NLP derivatives, the compiled integrator, figures) and its impo
 solvers, the integrator and, for measured data, their processing), their ratio and the breakdown; "other" is the wall time none of them explains (Python-level
 work around the solves, writing files, interpreter start). A module first imported inside a timed
 block (CasADi inside the first solver build) counts in both, so "other" errs low by that much.
+A study's points run in worker processes, whose accounting comes back with each point and is
+summed: the science's time of a study is worker seconds (on two workers about twice the time
+they took), so its ratio and "other" read as CPU, not wall; the row says how much.
 
 Targets (issue 14, on the 2-core machine): wall <= 3x the science's time for every problem;
 the whole-body problem under 15 s; the first run after a fresh install (empty Numba cache,
@@ -61,7 +64,9 @@ def solve_once(problem: Path, *, numba_cache: str | None = None) -> dict:
         wall = time.perf_counter() - t0
         ledger = json.loads(acc.read_text()) if acc.is_file() else {}
     seconds = {k: v["seconds"] for k, v in ledger.items()}
-    row = {"wall_s": wall, "exit": proc.returncode, "imports_s": _import_seconds(proc.stderr), **seconds}
+    row = {"wall_s": wall, "exit": proc.returncode, "imports_s": _import_seconds(proc.stderr), **seconds,
+           # a study's points, counted in its worker processes (in parallel) and summed
+           "worker_s": sum(v.get("worker_seconds", 0.0) for v in ledger.values())}
     row["science_s"] = sum(seconds.get(c, 0.0) for c in ("solver", "integrator", "processing"))
     row["other_s"] = wall - row["imports_s"] - sum(seconds.values())
     row["ratio"] = wall / row["science_s"] if row["science_s"] > 0 else float("inf")
@@ -109,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{r.get('derivatives', 0):7.2f} {r.get('solver', 0):7.2f} {r.get('integrator', 0):7.2f} "
               f"{r.get('processing', 0):7.2f} "
               f"{r.get('figures', 0):7.2f} {r['other_s']:7.2f}  {'; '.join(verdicts) or 'met'}", flush=True)
+        if r["worker_s"] > 0:
+            print(f"{'':24s} ({r['worker_s']:.2f} s of the breakdown ran in worker processes, in parallel and "
+                  f"summed: 'other' is then no time left over)")
     if args.fresh_numba:
         first, second = _fresh_install(REPO / "problems" / "paper_forward.toml")
         ok = first - second <= FRESH_INSTALL_TARGET_S

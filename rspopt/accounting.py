@@ -29,6 +29,13 @@ Categories (each a sum of wall seconds; they do not nest):
 
 The ledger is written as JSON at exit when the environment variable ``RSPOPT_ACCOUNTING`` names a
 file (the benchmark sets it); nothing is written otherwise.
+
+Work done in other processes (a study's points, on a process pool or a Dask cluster) is counted
+where it runs and sent back: the worker takes :func:`ledger` before a point and returns
+:func:`since` of it with the point's result, and the coordinator adds it with :func:`merge`, so
+the ledger written at exit covers the whole run. Worker seconds are summed, so on several
+workers they can exceed the run's wall time; ``worker_seconds`` says how much of each category
+came from them.
 """
 
 from __future__ import annotations
@@ -39,13 +46,14 @@ import os
 import time
 from collections import defaultdict
 from contextlib import contextmanager
-from typing import Iterator
+from typing import Iterator, Mapping
 
 CATEGORIES = ("solver", "derivatives", "integrator", "processing", "figures")
 
 _seconds: dict[str, float] = defaultdict(float)
 _counts: dict[str, int] = defaultdict(int)
 _depth: dict[str, int] = defaultdict(int)
+_worker_seconds: dict[str, float] = defaultdict(float)  # the part of _seconds that merge() added
 
 
 @contextmanager
@@ -66,8 +74,30 @@ def timed(category: str) -> Iterator[None]:
 
 
 def ledger() -> dict[str, dict[str, float]]:
-    """Seconds and number of timed blocks per category so far in this process."""
-    return {c: {"seconds": _seconds[c], "count": _counts[c]} for c in CATEGORIES}
+    """Seconds and number of timed blocks per category so far in this process, and
+    ``worker_seconds``, the part of the seconds that other processes counted (:func:`merge`)."""
+    return {c: {"seconds": _seconds[c], "count": _counts[c], "worker_seconds": _worker_seconds[c]}
+            for c in CATEGORIES}
+
+
+def since(before: Mapping[str, Mapping[str, float]]) -> dict[str, dict[str, float]]:
+    """The ledger's growth since ``before`` (an earlier :func:`ledger`): what one piece of work cost."""
+    now = ledger()
+    return {c: {k: now[c][k] - before.get(c, {}).get(k, 0) for k in ("seconds", "count")} for c in CATEGORIES}
+
+
+def merge(other: Mapping[str, Mapping[str, float]]) -> None:
+    """Add a ledger counted in another process (a study worker's :func:`since`) to this one's.
+
+    Unknown categories are an error (a worker of another version would be miscounted).
+    """
+    unknown = set(other) - set(CATEGORIES)
+    if unknown:
+        raise ValueError(f"unknown accounting categories {sorted(unknown)} (one of {CATEGORIES})")
+    for c, entry in other.items():
+        _seconds[c] += float(entry.get("seconds", 0.0))
+        _worker_seconds[c] += float(entry.get("seconds", 0.0))
+        _counts[c] += int(entry.get("count", 0))
 
 
 def _write_at_exit() -> None:

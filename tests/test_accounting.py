@@ -60,3 +60,62 @@ def test_the_ledger_is_written_at_exit_only_when_asked(tmp_path):
     out.unlink()
     subprocess.run([sys.executable, "-c", code], env=env, check=True, cwd=REPO)
     assert not out.exists()
+
+
+STUDY = """
+name = "acc_study"
+kind = "forward"
+[subject]
+preset = "paper"
+[legs.prosthetic]
+preset = "table1.sprinter_1e90.prosthetic"
+[legs.intact]
+preset = "table1.sprinter_1e90.intact"
+[initial]
+x_m = 0.0
+y_m = 0.941
+vx_m_per_s = 7.11
+vy_m_per_s = 0.0
+first_leg = "prosthetic"
+[simulation]
+finish_distance_m = 30.0
+[[blades]]
+name = "blade"
+K = 1.69e4
+D = 8.77
+[study]
+method = "grid"
+chunk_size = 2
+[[study.parameters]]
+path = "blades[0].K"
+values = [1.5e4, 1.7e4, 1.9e4, 2.1e4, 2.3e4, 2.5e4]
+"""
+
+
+def test_a_studys_worker_processes_are_in_the_ledger_written_at_exit(tmp_path):
+    """Six points, each one sprint, on two worker processes: the coordinator simulates nothing
+    itself, so every integrator second and count in its ledger came back from a worker."""
+    problem, out = tmp_path / "acc_study.toml", tmp_path / "acc.json"
+    problem.write_text(STUDY)
+    env = dict(os.environ, RSPOPT_ACCOUNTING=str(out))
+    rspopt = Path(sys.executable).with_name("rspopt")
+    proc = subprocess.run([str(rspopt), "solve", str(problem), "--results-dir", str(tmp_path / "res"), "--workers",
+                           "2", "--quiet", "--no-report"], env=env, cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    ledger = json.loads(out.read_text())
+    assert ledger["integrator"]["count"] == 6
+    assert ledger["integrator"]["seconds"] == ledger["integrator"]["worker_seconds"] > 0
+
+
+def test_merge_adds_another_processs_ledger_and_refuses_unknown_categories():
+    before = accounting.ledger()
+    delta = {c: {"seconds": 0.0, "count": 0} for c in accounting.CATEGORIES}
+    delta["solver"] = {"seconds": 1.5, "count": 3}
+    accounting.merge(delta)
+    after = accounting.ledger()
+    assert after["solver"]["count"] == before["solver"]["count"] + 3
+    assert after["solver"]["seconds"] == pytest.approx(before["solver"]["seconds"] + 1.5)
+    assert after["solver"]["worker_seconds"] == pytest.approx(before["solver"]["worker_seconds"] + 1.5)
+    assert accounting.since(before)["solver"] == {"seconds": pytest.approx(1.5), "count": 3}
+    with pytest.raises(ValueError, match="unknown accounting categories"):
+        accounting.merge({"lunch": {"seconds": 1.0, "count": 1}})

@@ -37,6 +37,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
+from .. import accounting
 from ..errors import InputError
 from ..kinds.base import PointEvaluator
 from ..kinds.registry import KINDS
@@ -52,6 +53,9 @@ __all__ = ["StudyProgress", "StudyRun", "evaluate_points", "default_evaluators",
 class _PointResult:
     record: PointRecord
     trajectories: Mapping[str, np.ndarray] | None
+    # What the point cost in its worker, by accounting category (accounting.since): added to
+    # the coordinator's ledger, which alone is written at exit. None for a crashed point.
+    ledger: Mapping[str, Mapping[str, float]] | None = None
 
 
 def evaluate_points(
@@ -66,12 +70,14 @@ def evaluate_points(
 
     Each point is ``raw`` with its overrides, validated by :func:`rspopt.problem_file.load.parse_problem`
     (an :class:`InputError` makes it ``invalid``) and then evaluated (an exception makes it
-    ``failed``, with the exception's type and message).
+    ``failed``, with the exception's type and message). Each result carries the point's
+    accounting (:func:`rspopt.accounting.since`), for the coordinator's ledger.
     """
     worker = f"{socket.gethostname()}:{os.getpid()}"
     out = []
     for pid, values in points:
         t0 = time.perf_counter()
+        before = accounting.ledger()
         params = dict(zip(paths, values))
         trajs = None
         try:
@@ -91,8 +97,16 @@ def evaluate_points(
                 rec = PointRecord(pid, params, outcome.status, objective, to_jsonable(dict(outcome.figures)), None,
                                   time.perf_counter() - t0, worker)
                 trajs = outcome.trajectories
-        out.append(_PointResult(rec, trajs))
+        out.append(_PointResult(rec, trajs, accounting.since(before)))
     return out
+
+
+def _merge_ledgers(results: Sequence[_PointResult], here: str) -> None:
+    """Add the points' worker accounting to this process's ledger, except points evaluated here
+    (a Dask worker thread in the coordinator's own process), which it holds already."""
+    for r in results:
+        if r.ledger is not None and r.record.worker != here:
+            accounting.merge(r.ledger)
 
 
 # --------------------------------------------------------------------------------------------
@@ -405,6 +419,7 @@ def run_points(
     new, last_report = 0, -math.inf
     raw = dict(problem.raw)
     traj_dir = Path(trajectory_dir) if trajectory_dir is not None else None
+    here = f"{socket.gethostname()}:{os.getpid()}"
     try:
         while queue or in_flight:
             _submit(pool, queue, in_flight, lambda chunk: pool.submit(
@@ -430,6 +445,7 @@ def run_points(
                             traj_dir.mkdir(parents=True, exist_ok=True)
                             np.savez_compressed(traj_dir / f"{r.record.id}.npz", **r.trajectories)
                 catalogue.add(r.record for r in results)
+                _merge_ledgers(results, here)
                 new += len(results)
                 not_ok += sum(r.record.status != "ok" for r in results)
                 now = time.perf_counter()
