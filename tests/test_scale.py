@@ -405,6 +405,97 @@ def test_a_dask_worker_that_dies_loses_only_its_own_point(tmp_path):
     assert "KilledWorker" in recs[4].error
 
 
+def _committed(catalogue: Path) -> int:
+    """Points committed to a study's catalogue so far (0 while it is being created)."""
+    try:
+        return len(read_points(catalogue)) if catalogue.is_file() else 0
+    except (InputError, sqlite3.DatabaseError):
+        return 0
+
+
+def _tree(pid: int) -> list[int]:
+    import psutil
+
+    return [pid, *(c.pid for c in psutil.Process(pid).children(recursive=True))]
+
+
+def _assert_gone(pids: list[int], timeout_s: float) -> None:
+    import psutil
+
+    deadline = time.monotonic() + timeout_s
+    alive = pids
+    while alive and time.monotonic() < deadline:
+        alive = [p for p in alive if psutil.pid_exists(p) and psutil.Process(p).status() != psutil.STATUS_ZOMBIE]
+        time.sleep(0.05)
+    assert not alive, f"left running: {alive}"
+
+
+def _start_when_points(cmd: list[str], catalogue: Path, n: int) -> subprocess.Popen:
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 90
+    while _committed(catalogue) < n:
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"the study did not get going: {proc.stderr.read().decode()}")
+        time.sleep(0.02)
+    return proc
+
+
+def test_a_dask_study_killed_with_sigkill_leaves_no_process_and_an_idle_cluster(tmp_path):
+    """``rspopt solve --scheduler`` spawns no Dask process: the workers are the cluster's (here a
+    LocalCluster of this test), and they must outlive a client that dies. What the coordinator
+    owes is that its own tree is gone and that the cluster drops its work (no task left)."""
+    distributed = pytest.importorskip("distributed")
+    (tmp_path / "kd.toml").write_text(BASE.format(distance=400.0) + GRID.format(nk=40))  # 240 points
+    res = tmp_path / "res"
+    catalogue = study_run.partial_folder(res, "kd_study") / "catalogue.sqlite"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        workers = client.run(os.getpid)
+        rspopt = Path(sys.executable).with_name("rspopt")
+        proc = _start_when_points([str(rspopt), "solve", str(tmp_path / "kd.toml"), "--results-dir", str(res),
+                                   "--scheduler", cluster.scheduler_address, "--quiet", "--no-report"], catalogue, 6)
+        tree = _tree(proc.pid)
+        assert client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) > 0  # work in flight
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        _assert_gone(tree, timeout_s=5)
+        deadline = time.monotonic() + 10
+        while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)) == 0
+        assert client.run(os.getpid) == workers  # the cluster's workers serve the next client
+    assert 6 <= _committed(catalogue) < 240
+
+
+LOCAL_CLUSTER_DRIVER = textwrap.dedent("""
+    import sys
+    import distributed
+    from rspopt.problem_file.load import load_scaled
+    from rspopt.study.run import solve_study
+    if __name__ == "__main__":
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                      dashboard_address=None) as cluster:
+            solve_study(load_scaled(sys.argv[1]), results_dir=sys.argv[2], scheduler=cluster.scheduler_address)
+""")
+
+
+def test_a_coordinator_killed_with_its_own_local_cluster_takes_the_workers_with_it(tmp_path):
+    """A script that starts a LocalCluster and runs a study on it (as the tests above do) is the
+    parent of the cluster's worker processes: SIGKILLed, it leaves none of them behind."""
+    pytest.importorskip("distributed")
+    (tmp_path / "kd.toml").write_text(BASE.format(distance=400.0) + GRID.format(nk=40))
+    res = tmp_path / "res"
+    catalogue = study_run.partial_folder(res, "kd_study") / "catalogue.sqlite"
+    proc = _start_when_points([sys.executable, "-c", LOCAL_CLUSTER_DRIVER, str(tmp_path / "kd.toml"), str(res)],
+                              catalogue, 6)
+    tree = _tree(proc.pid)
+    assert len(tree) >= 3  # the coordinator and its two workers
+    proc.send_signal(signal.SIGKILL)  # the coordinator only: its workers must follow by themselves
+    proc.wait(timeout=10)
+    _assert_gone(tree, timeout_s=5)
+
+
 # ------------------------------------------------------------------------------------------
 # Interruption and resume
 # ------------------------------------------------------------------------------------------

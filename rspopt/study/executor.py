@@ -266,7 +266,14 @@ def _probe() -> str:
 
 
 class _DaskPool:
-    """A Dask distributed cluster reached through its scheduler (it reschedules lost tasks itself)."""
+    """A Dask distributed cluster reached through its scheduler (it reschedules lost tasks itself).
+
+    Its workers are the cluster's, not this process's children: they serve other clients too
+    and must outlive a coordinator that dies. When one does (even by SIGKILL), the scheduler
+    sees its connection close and forgets its tasks; a point already running finishes and is
+    dropped. A LocalCluster started in the coordinator's own process is its child, and Dask's
+    nanny kills those workers when their parent goes (``tests/test_scale.py`` checks both).
+    """
 
     def __init__(self, address: str) -> None:
         try:
