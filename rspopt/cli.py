@@ -1,7 +1,8 @@
 """The ``rspopt`` command line.
 
 ``rspopt solve PROBLEM.toml`` validates the problem, runs it and writes ``results/<name>/``;
-``rspopt check PROBLEM.toml`` only validates. Bad input is one line on stderr and exit status 2
+``rspopt check PROBLEM.toml`` only validates; ``rspopt warm-up``, once after installing, compiles
+the simulator so that the first solve does not. Bad input is one line on stderr and exit status 2
 (``--debug`` shows the traceback); a failed solve exits with status 1 after writing its run
 folder, which says so.
 
@@ -24,6 +25,7 @@ from pathlib import Path
 from typing import Sequence
 
 from . import __version__
+from .deferred import defer
 from .errors import INTERRUPT_SIGNALS, InputError, Interrupted, SolverFailure, catch_interrupts, interrupted_by
 from .kinds.registry import KINDS
 from .problem_file.load import load_problem
@@ -34,6 +36,8 @@ from .study.run import partial_folder, solve_study
 from .study.spec import ScaledProblem
 
 __all__ = ["main"]
+
+simulate = defer("rspopt.slip.simulate")  # Numba loads for a solve or a warm-up, never for a report
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -64,6 +68,9 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--results-dir", type=Path, default=Path("results"), help="parent of run folders (default: results)")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
     g.add_argument("--debug", action="store_true", help="show tracebacks")
+    w = sub.add_parser("warm-up", help="compile the simulator once after installing (else the first solve does, "
+                                       "for several seconds)")
+    w.add_argument("--debug", action="store_true", help="show tracebacks")
     c = sub.add_parser("check", help="validate a problem file without solving")
     c.add_argument("problem", type=Path)
     c.add_argument("--results-dir", type=Path, default=Path("results"),
@@ -181,6 +188,13 @@ def _check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _warm_up(args: argparse.Namespace) -> int:
+    """Compile the simulator into Numba's cache, so that no solve pays for it (an install runs no hook)."""
+    seconds, folder = simulate.compile_simulator()
+    print(f"ok: the simulator's machine code is in {folder} ({seconds:.1f} s)")
+    return 0
+
+
 # errno values that mean the path the user gave cannot be used (exit status 2), with what to do;
 # any other OS error is the machine's (exit status 1).
 _PATH_ERRORS = {
@@ -276,7 +290,8 @@ def _interrupted_what(args: argparse.Namespace) -> str:
 
 def _run(args: argparse.Namespace) -> int:
     try:
-        commands = {"solve": _solve, "check": _check, "report": _report, "export": _export, "regenerate": _regenerate}
+        commands = {"solve": _solve, "check": _check, "report": _report, "export": _export, "regenerate": _regenerate,
+                    "warm-up": _warm_up}
         return commands[args.command](args)
     except InputError as err:
         if args.debug:

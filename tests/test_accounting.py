@@ -119,3 +119,26 @@ def test_merge_adds_another_processs_ledger_and_refuses_unknown_categories():
     assert accounting.since(before)["solver"] == {"seconds": pytest.approx(1.5), "count": 3}
     with pytest.raises(ValueError, match="unknown accounting categories"):
         accounting.merge({"lunch": {"seconds": 1.0, "count": 1}})
+
+
+@pytest.mark.slow  # compiles the simulator from nothing: 6-9 s on the 2-core machine
+def test_warm_up_leaves_nothing_for_the_first_solve_to_compile(tmp_path):
+    """After ``rspopt warm-up`` into an empty Numba cache, a process that runs every compiled
+    path of the simulator (one sprint, a K x D grid, a trajectory) compiles nothing."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    rspopt = Path(sys.executable).with_name("rspopt")
+    done = subprocess.run([str(rspopt), "warm-up"], env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith(f"ok: the simulator's machine code is in {tmp_path / 'numba'}")
+    code = ("from rspopt.params import Biped, table1_recording\n"
+            "from rspopt.slip import simulate as S\n"
+            "rec = table1_recording('sprinter_1e90'); b = Biped(66.5, rec.prosthetic, rec.intact)\n"
+            "start = S.InitialState.at_touchdown(b, 7.0)\n"
+            "S.simulate_sprint(b, start, touchdown='descending').trajectory(sample_dt_s=1e-3)\n"
+            "S.sprint_time_grid(b, start, [1.5e4, 2.0e4], [5.0, 50.0])\n"
+            "misses = {n: sum(getattr(S, n).stats.cache_misses.values()) for n in ('_run', '_grid', '_stance_samples')}\n"
+            "hits = {n: sum(getattr(S, n).stats.cache_hits.values()) for n in ('_run', '_grid', '_stance_samples')}\n"
+            "print(misses, hits)\n"
+            "assert not any(misses.values()) and all(hits.values()), (misses, hits)\n")
+    run = subprocess.run([sys.executable, "-c", code], env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr

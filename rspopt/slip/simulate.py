@@ -18,6 +18,7 @@ compiled with Numba: the simulator and the NLPs share one definition of the dyna
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
@@ -37,6 +38,7 @@ __all__ = [
     "SprintResult",
     "simulate_sprint",
     "sprint_time_grid",
+    "compile_simulator",
     "OUTCOMES",
 ]
 
@@ -409,7 +411,10 @@ def _run(s0, legs, first, m, g, finish, dt, tol, max_stance, max_time, max_steps
 
 
 @numba.njit(cache=True, parallel=True)
-def _grid(s0, legs, first, m, g, finish, dt, tol, max_stance, max_time, max_steps, Ks, Ds):
+def _grid(s0, legs, first, m, g, finish, dt, tol, max_stance, max_time, max_steps, Ks, Ds, descending):
+    # ``descending`` comes from Python, typed bool as simulate_sprint's is, so one compiled _run
+    # serves both (an omitted default or a literal False is another signature of _run, compiled
+    # again: 2-3 s of a first run).
     n = Ks.size
     times = np.empty(n)
     codes = np.empty(n, dtype=np.int64)
@@ -418,7 +423,8 @@ def _grid(s0, legs, first, m, g, finish, dt, tol, max_stance, max_time, max_step
         lp[0, 1] = Ks[i]
         lp[0, 2] = Ds[i]
         steps = np.empty((max_steps + 1, 14))
-        _, code, _, ts, _ = _run(s0, lp, first, m, g, finish, dt, tol, max_stance, max_time, max_steps, steps)
+        _, code, _, ts, _ = _run(s0, lp, first, m, g, finish, dt, tol, max_stance, max_time, max_steps, steps,
+                                 descending)
         times[i] = ts
         codes[i] = code
     return times, codes
@@ -550,7 +556,8 @@ def sprint_time_grid(
         raise InputError("every damping must be finite", field="grid.D", value=Ds.tolist())
     KK, DD = np.meshgrid(Ks, Ds, indexing="ij")
     with timed("integrator"):
-        times, codes = _grid(*_core_arguments(biped, initial, settings, gravity_m_per_s2), KK.ravel(), DD.ravel())
+        times, codes = _grid(*_core_arguments(biped, initial, settings, gravity_m_per_s2), KK.ravel(), DD.ravel(),
+                              False)
     return times.reshape(KK.shape), codes.reshape(KK.shape)
 
 
@@ -597,3 +604,31 @@ def _trajectory(res: SprintResult, sample_dt_s: float) -> Trajectory:
         force[sel] = F
         length[sel] = L
     return Trajectory(t, s, leg, cop, force, length)
+
+
+def compile_simulator() -> tuple[float, str]:
+    """Compile every compiled function of the simulator into Numba's on-disk cache, now.
+
+    Numba compiles on first use and keeps the machine code on disk (``cache=True``), next to
+    this module in ``__pycache__`` (or in ``NUMBA_CACHE_DIR``, or a per-user folder when the
+    package is read-only). A first run after a fresh install would compile for several seconds;
+    ``rspopt warm-up`` calls this once after installing (an install runs no hook of ours) so that
+    no solve pays it. Run again, it only loads the cache.
+
+    Returns
+    -------
+    tuple
+        Seconds it took and the cache folder.
+    """
+    from ..params import table1_recording
+
+    t0 = time.perf_counter()
+    rec = table1_recording("sprinter_1e90")
+    biped = Biped(66.5, rec.prosthetic, rec.intact)
+    start = InitialState.at_touchdown(biped, 7.11)
+    short = SimulationSettings(finish_distance_m=5.0)  # types, not values, choose what is compiled
+    res = simulate_sprint(biped, start, short)
+    res.trajectory()
+    sprint_time_grid(biped, start, [biped.prosthetic.K], [biped.prosthetic.D], short)
+    folder = getattr(getattr(_run, "_cache", None), "_cache_path", "Numba's cache")
+    return time.perf_counter() - t0, str(folder)
