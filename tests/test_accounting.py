@@ -60,3 +60,85 @@ def test_the_ledger_is_written_at_exit_only_when_asked(tmp_path):
     out.unlink()
     subprocess.run([sys.executable, "-c", code], env=env, check=True, cwd=REPO)
     assert not out.exists()
+
+
+STUDY = """
+name = "acc_study"
+kind = "forward"
+[subject]
+preset = "paper"
+[legs.prosthetic]
+preset = "table1.sprinter_1e90.prosthetic"
+[legs.intact]
+preset = "table1.sprinter_1e90.intact"
+[initial]
+x_m = 0.0
+y_m = 0.941
+vx_m_per_s = 7.11
+vy_m_per_s = 0.0
+first_leg = "prosthetic"
+[simulation]
+finish_distance_m = 30.0
+[[blades]]
+name = "blade"
+K = 1.69e4
+D = 8.77
+[study]
+method = "grid"
+chunk_size = 2
+[[study.parameters]]
+path = "blades[0].K"
+values = [1.5e4, 1.7e4, 1.9e4, 2.1e4, 2.3e4, 2.5e4]
+"""
+
+
+def test_a_studys_worker_processes_are_in_the_ledger_written_at_exit(tmp_path):
+    """Six points, each one sprint, on two worker processes: the coordinator simulates nothing
+    itself, so every integrator second and count in its ledger came back from a worker."""
+    problem, out = tmp_path / "acc_study.toml", tmp_path / "acc.json"
+    problem.write_text(STUDY)
+    env = dict(os.environ, RSPOPT_ACCOUNTING=str(out))
+    rspopt = Path(sys.executable).with_name("rspopt")
+    proc = subprocess.run([str(rspopt), "solve", str(problem), "--results-dir", str(tmp_path / "res"), "--workers",
+                           "2", "--quiet", "--no-report"], env=env, cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    ledger = json.loads(out.read_text())
+    assert ledger["integrator"]["count"] == 6
+    assert ledger["integrator"]["seconds"] == ledger["integrator"]["worker_seconds"] > 0
+
+
+def test_merge_adds_another_processs_ledger_and_refuses_unknown_categories():
+    before = accounting.ledger()
+    delta = {c: {"seconds": 0.0, "count": 0} for c in accounting.CATEGORIES}
+    delta["solver"] = {"seconds": 1.5, "count": 3}
+    accounting.merge(delta)
+    after = accounting.ledger()
+    assert after["solver"]["count"] == before["solver"]["count"] + 3
+    assert after["solver"]["seconds"] == pytest.approx(before["solver"]["seconds"] + 1.5)
+    assert after["solver"]["worker_seconds"] == pytest.approx(before["solver"]["worker_seconds"] + 1.5)
+    assert accounting.since(before)["solver"] == {"seconds": pytest.approx(1.5), "count": 3}
+    with pytest.raises(ValueError, match="unknown accounting categories"):
+        accounting.merge({"lunch": {"seconds": 1.0, "count": 1}})
+
+
+@pytest.mark.slow  # compiles the simulator from nothing: 6-9 s on the 2-core machine
+def test_warm_up_leaves_nothing_for_the_first_solve_to_compile(tmp_path):
+    """After ``rspopt warm-up`` into an empty Numba cache, a process that runs every compiled
+    path of the simulator (one sprint, a K x D grid, a trajectory) compiles nothing."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    rspopt = Path(sys.executable).with_name("rspopt")
+    done = subprocess.run([str(rspopt), "warm-up"], env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith(f"ok: the simulator's machine code is in {tmp_path / 'numba'}")
+    code = ("from rspopt.params import Biped, table1_recording\n"
+            "from rspopt.slip import simulate as S\n"
+            "rec = table1_recording('sprinter_1e90'); b = Biped(66.5, rec.prosthetic, rec.intact)\n"
+            "start = S.InitialState.at_touchdown(b, 7.0)\n"
+            "S.simulate_sprint(b, start, touchdown='descending').trajectory(sample_dt_s=1e-3)\n"
+            "S.sprint_time_grid(b, start, [1.5e4, 2.0e4], [5.0, 50.0])\n"
+            "misses = {n: sum(getattr(S, n).stats.cache_misses.values()) for n in ('_run', '_grid', '_stance_samples')}\n"
+            "hits = {n: sum(getattr(S, n).stats.cache_hits.values()) for n in ('_run', '_grid', '_stance_samples')}\n"
+            "print(misses, hits)\n"
+            "assert not any(misses.values()) and all(hits.values()), (misses, hits)\n")
+    run = subprocess.run([sys.executable, "-c", code], env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
