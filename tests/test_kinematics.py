@@ -163,3 +163,103 @@ def test_a_real_c3d_with_another_marker_set_names_what_is_missing(amputee):
     with pytest.raises(InputError, match="missing from the data") as err:
         solve_ik(amputee, markers.positions_m[:2], labels=markers.labels, source=str(path))
     assert "Running_0002.c3d" in str(err.value) and "RTRAG" in str(err.value)
+
+
+# --------------------------------------------------------------------------------------------
+# The compiled IK against Pinocchio and against a plain per-frame Levenberg-Marquardt
+
+
+def _reference_fit(kin, target, w, q, settings, max_iterations):
+    """The per-frame Levenberg-Marquardt that solve_ik compiles, in NumPy with Pinocchio's
+    kinematics, Jacobians and integration (the implementation it replaced)."""
+    model = kin.model
+    seen = np.all(np.isfinite(target), axis=1)
+    wf = np.where(seen, w, 0.0)
+    tgt = np.where(seen[:, None], target, 0.0)
+    lam = settings.damping
+    p, jac = kin.positions_and_jacobians(q)
+    res = p - tgt
+    cost = float(np.sum(wf[:, None] * res**2))
+    done, it = False, 0
+    for it in range(1, max_iterations + 1):
+        jflat = (jac * np.sqrt(wf)[:, None, None]).reshape(-1, model.nv)
+        rflat = (res * np.sqrt(wf)[:, None]).reshape(-1)
+        hess, grad = jflat.T @ jflat, jflat.T @ rflat
+        while True:
+            dq = -np.linalg.solve(hess + lam * np.eye(model.nv), grad)
+            q_new = pin.integrate(model, q, dq)
+            p_new, jac_new = kin.positions_and_jacobians(q_new)
+            cost_new = float(np.sum(wf[:, None] * (p_new - tgt) ** 2))
+            if cost_new <= cost or lam > 1e6:
+                break
+            lam *= 10.0
+        q, jac, res = q_new, jac_new, p_new - tgt
+        step, gain, cost = float(np.linalg.norm(dq)), cost - cost_new, cost_new
+        lam = max(lam / 10.0, settings.damping)
+        if step < settings.step_tolerance or 0 <= gain <= settings.cost_tolerance * cost:
+            done = True
+            break
+    return q, it, done, np.linalg.norm(res, axis=1)
+
+
+@pytest.fixture(scope="module")
+def recorded_twin():
+    """The shipped whole-body run's Xtreme twin: its model and 30 frames of its noisy C3D markers."""
+    from pathlib import Path
+
+    from rspopt.identification.measured import read_c3d
+    from rspopt.wholebody.twin import twin_human
+
+    path = Path(__file__).resolve().parents[1] / "results" / "wholebody_sprinter" / "twin_xtreme.c3d"
+    human = twin_human("xtreme")
+    markers = read_c3d(path).require_markers()
+    return human, markers.positions_m[100:130, human.markers.order_of(markers.labels), :]
+
+
+def test_compiled_marker_kinematics_and_integration_are_pinocchios(recorded_twin):
+    from rspopt.wholebody.kinematics import _integrate, _markers_compiled, _Tree
+
+    human, _ = recorded_twin
+    model, tree = human.model, _Tree(human).args()
+    kin = MarkerKinematics(human)
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q = human.neutral_configuration()
+        q[:3] += rng.normal(0, 1.0, 3)
+        q[3:7] = rng.normal(size=4) / 2  # any orientation, quaternion near unit
+        q[3:7] /= np.linalg.norm(q[3:7])
+        q[7:] += rng.normal(0, 0.6, model.nq - 7)
+        p, jac = _markers_compiled(*tree, q)
+        p_ref, jac_ref = kin.positions_and_jacobians(q)
+        np.testing.assert_allclose(p, p_ref, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(jac, jac_ref, rtol=0, atol=1e-14)
+        for scale in (0.5, 1e-6, 0.0):  # large steps and the small-angle series
+            dq = scale * rng.normal(size=model.nv)
+            np.testing.assert_allclose(_integrate(tree[0], tree[2], tree[3], q, dq), pin.integrate(model, q, dq),
+                                       rtol=0, atol=1e-14)
+
+
+def test_compiled_ik_equals_the_per_frame_numpy_solution_on_recorded_frames(recorded_twin):
+    # Oracle: the NumPy Levenberg-Marquardt on Pinocchio's kinematics, frame by frame from the
+    # same warm start. Same iterations and the same minimum to round-off: also with an
+    # occluded marker and unequal weights (the weighted and the NaN branches).
+    from rspopt.wholebody.kinematics import _initial_guess
+
+    human, frames = recorded_twin
+    frames = frames.copy()
+    frames[7, 3] = np.nan
+    weights = np.ones(len(human.markers))
+    weights[::5] = 2.0
+    settings = IKSettings()
+    kin = MarkerKinematics(human)
+    for w in (None, weights):
+        result = solve_ik(human, frames, weights=w, settings=settings)
+        assert result.success
+        q = _initial_guess(human, kin, frames[0])
+        for f, target in enumerate(frames):
+            q, it, done, err = _reference_fit(kin, target, np.ones(len(weights)) if w is None else w, q, settings,
+                                              settings.max_iterations * (10 if f == 0 else 1))
+            seen = np.all(np.isfinite(target), axis=1)
+            assert done and it == result.iterations[f]
+            np.testing.assert_allclose(result.q[f], q, rtol=0, atol=1e-10)
+            assert abs(result.rms_mm[f] - 1e3 * np.sqrt(np.mean(err[seen] ** 2))) < 1e-9

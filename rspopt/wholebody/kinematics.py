@@ -1,8 +1,10 @@
 """Inverse kinematics, smoothing differentiation and whole-body kinematic quantities.
 
 * :func:`solve_ik`: joint angles from marker trajectories, one weighted least-squares problem per
-  frame solved by Levenberg-Marquardt on the marker residual with Pinocchio's joint Jacobians,
-  warm-started from the previous frame. The marker residual (RMS, mm) is reported per frame.
+  frame solved by Levenberg-Marquardt on the marker residual, warm-started from the previous
+  frame. Each frame's iterations run compiled (Numba: the model's kinematic tree as arrays, its
+  forward kinematics and Jacobians equal to Pinocchio's to round-off, and the Gauss-Newton
+  system factorised along the tree); the marker residual (RMS, mm) is reported per frame.
 * :func:`differentiate_motion`: q(t) -> smoothed q, v, a (zero-lag Butterworth, then central
   differences) in Pinocchio's conventions (free-flyer velocity in the pelvis frame).
 * :func:`body_trajectory`: q, v, a -> markers, COM position / velocity / acceleration and
@@ -267,7 +269,10 @@ def solve_ik(
     Minimises ``sum_k w_k |p_k(q) - m_k|^2`` over q for each frame by Levenberg-Marquardt steps
     ``q <- q (+) dq`` on the configuration manifold (``pin.integrate``), with the markers'
     analytic Jacobians, starting from the previous frame's solution. Markers that are NaN in a
-    frame (occluded) are left out of that frame.
+    frame (occluded) are left out of that frame. The iterations are compiled
+    (:func:`_fit_frame_compiled`): a Python loop with Pinocchio's Jacobians took 2-3 ms per
+    frame, most of it in building small arrays, and gives the same iterates to round-off
+    (``tests/test_kinematics.py`` compares them frame by frame on recorded markers).
 
     Parameters
     ----------
@@ -302,6 +307,7 @@ def solve_ik(
     if w.shape != (n_markers,) or np.any(w < 0) or not np.all(np.isfinite(w)):
         raise InputError(f"weights must be {n_markers} finite values >= 0", field="weights")
     kin = MarkerKinematics(human)
+    tree = _Tree(human).args()
     q = _initial_guess(human, kin, data[0]) if q0 is None else np.asarray(q0, float).copy()
     qs = np.empty((n_frames, human.model.nq))
     rms = np.empty(n_frames)
@@ -310,76 +316,409 @@ def solve_ik(
     conv = np.zeros(n_frames, dtype=bool)
     sq = np.zeros(n_markers)
     count = np.zeros(n_markers)
-    # The per-frame matrices are small (231 x 70): a threaded BLAS only adds contention, which
+    # The per-frame systems are small (70 x 70): a threaded LAPACK only adds contention, which
     # on a loaded machine made the solve ten times slower.
     with threadpool_limits(limits=1, user_api="blas"):
         for f in range(n_frames):
             # Warm start from the previous frame; the first frame, from a rough guess, gets more.
-            fit = _fit_frame(kin, data[f], w, q, settings, max_iterations=settings.max_iterations * (10 if f == 0 else 1))
-            q = fit.q
-            e_seen = fit.error_m[fit.seen]
+            q, it, done, error_m, seen = _fit_frame_compiled(
+                *tree, np.ascontiguousarray(data[f]), w, q, settings.max_iterations * (10 if f == 0 else 1),
+                settings.step_tolerance, settings.cost_tolerance, settings.damping)
+            e_seen = error_m[seen]
             rms[f] = 1e3 * float(np.sqrt(np.mean(e_seen**2))) if e_seen.size else np.nan
             worst[f] = 1e3 * float(e_seen.max()) if e_seen.size else np.nan
-            iters[f] = fit.iterations
-            conv[f] = fit.converged and rms[f] <= settings.max_rms_mm
-            sq += np.where(fit.seen, fit.error_m**2, 0.0)
-            count += fit.seen
+            iters[f] = it
+            conv[f] = done and rms[f] <= settings.max_rms_mm
+            sq += np.where(seen, error_m**2, 0.0)
+            count += seen
             qs[f] = q
     with np.errstate(invalid="ignore", divide="ignore"):
         marker_rms = 1e3 * np.sqrt(sq / count)
     return IKResult(qs, rms, worst, marker_rms, iters, conv, human.markers.names, time.perf_counter() - start)
 
 
-@dataclass(frozen=True)
-class _FrameFit:
-    """One frame's Levenberg-Marquardt fit: the configuration and what it left."""
-
-    q: np.ndarray  # (nq,) configuration
-    iterations: int
-    converged: bool  # the step or cost tolerance was reached
-    error_m: np.ndarray  # (n_markers,) distance of each model marker from its target, m
-    seen: np.ndarray  # (n_markers,) markers present (not NaN) in the frame
+# --------------------------------------------------------------------------------------------
+# Compiled Levenberg-Marquardt: the kinematic tree as arrays, one frame's fit in Numba
 
 
-def _fit_frame(kin: MarkerKinematics, target: np.ndarray, w: np.ndarray, q: np.ndarray, settings: IKSettings, *,
-               max_iterations: int) -> _FrameFit:
-    """Levenberg-Marquardt on one frame's weighted marker residual, from ``q`` (see :func:`solve_ik`)."""
-    model = kin.model
-    eye = np.eye(model.nv)
-    seen = np.all(np.isfinite(target), axis=1)
-    wf = np.where(seen, w, 0.0)
-    tgt = np.where(seen[:, None], target, 0.0)
-    lam = settings.damping
-    p, jac = kin.positions_and_jacobians(q)
-    res = p - tgt
-    cost = float(np.sum(wf[:, None] * res**2))
+_FREE_FLYER, _REVOLUTE_X, _REVOLUTE_Y, _REVOLUTE_Z = 0, 1, 2, 3
+_JOINT_CODES = {"JointModelFreeFlyer": _FREE_FLYER, "JointModelRX": _REVOLUTE_X, "JointModelRY": _REVOLUTE_Y,
+                "JointModelRZ": _REVOLUTE_Z}
+
+
+class _Tree:
+    """A model's kinematic tree and marker set as plain arrays, for :func:`_fit_frame_compiled`.
+
+    The models of :mod:`rspopt.wholebody.human` have a free-flyer root and revolute joints about
+    a local x, y or z axis; forward kinematics is ``oMi[j] = oMi[parent] * placement[j] *
+    joint(q)``, as in Pinocchio. Each marker keeps the list of velocity columns that move it
+    (its support): the Gauss-Newton matrix is summed marker by marker over those columns only.
+    """
+
+    def __init__(self, human: HumanModel) -> None:
+        model = human.model
+        names = [model.joints[j].shortname() for j in range(1, model.njoints)]
+        unknown = sorted({n for n in names if n not in _JOINT_CODES})
+        if unknown or names[0] != "JointModelFreeFlyer" or any(model.parents[j] >= j for j in range(1, model.njoints)):
+            raise InputError("compiled IK needs a free-flyer root, revolute x/y/z joints and parents before children",
+                             field="model.joints", value=unknown or names[:1])
+        n = model.njoints
+        self.nv = model.nv
+        self.kind = np.array([-1] + [_JOINT_CODES[s] for s in names], dtype=np.int64)
+        self.parent = np.array(list(model.parents), dtype=np.int64)
+        self.idx_q = np.array([model.joints[j].idx_q if j else 0 for j in range(n)], dtype=np.int64)
+        self.idx_v = np.array([model.joints[j].idx_v if j else 0 for j in range(n)], dtype=np.int64)
+        self.rot = np.array([model.jointPlacements[j].rotation for j in range(n)])
+        self.trans = np.array([model.jointPlacements[j].translation for j in range(n)])
+        kin = MarkerKinematics(human)
+        self.marker_joint = kin.parent.astype(np.int64)
+        self.marker_local = np.ascontiguousarray(kin.local, dtype=float)
+        support = kin.mask.astype(bool)
+        self.support_count = support.sum(axis=1).astype(np.int64)
+        self.support = np.zeros((len(support), int(self.support_count.max())), dtype=np.int64)
+        for k, row in enumerate(support):
+            cols = np.flatnonzero(row)
+            self.support[k, :len(cols)] = cols
+        # Each velocity column's parent column (-1 at the root): the free flyer's six columns are
+        # a chain (its 6 x 6 block is dense), a joint's column hangs from its parent's last one.
+        self.dof_parent = np.full(model.nv, -1, dtype=np.int64)
+        for j in range(1, n):
+            v, p = model.joints[j].idx_v, model.parents[j]
+            self.dof_parent[v] = model.joints[p].idx_v + model.joints[p].nv - 1 if p > 0 else -1
+            for c in range(1, model.joints[j].nv):
+                self.dof_parent[v + c] = v + c - 1
+
+    def args(self) -> tuple:
+        """The arrays, in the order the compiled functions take them."""
+        return (self.kind, self.parent, self.idx_q, self.idx_v, self.rot, self.trans, self.marker_joint,
+                self.marker_local, self.support, self.support_count, self.dof_parent)
+
+
+@numba.njit(cache=True)
+def _mm3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for 3 x 3 matrices, written out (Numba's ``@`` calls BLAS: slow at this size)."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
+    return out
+
+
+@numba.njit(cache=True)
+def _mv3(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``a @ x`` for a 3 x 3 matrix and a 3-vector, written out."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = a[i, 0] * x[0] + a[i, 1] * x[1] + a[i, 2] * x[2]
+    return out
+
+
+@numba.njit(cache=True)
+def _quaternion_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Eigen's ``Quaternion::toRotationMatrix`` (the same products, unnormalised input as is)."""
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    r = np.empty((3, 3))
+    r[0, 0], r[0, 1], r[0, 2] = 1.0 - (tyy + tzz), txy - twz, txz + twy
+    r[1, 0], r[1, 1], r[1, 2] = txy + twz, 1.0 - (txx + tzz), tyz - twx
+    r[2, 0], r[2, 1], r[2, 2] = txz - twy, tyz + twx, 1.0 - (txx + tyy)
+    return r
+
+
+@numba.njit(cache=True)
+def _matrix_quaternion(m: np.ndarray) -> np.ndarray:
+    """Eigen's quaternion of a rotation matrix (Shepperd's method), as ``(x, y, z, w)``."""
+    out = np.empty(4)
+    t = m[0, 0] + m[1, 1] + m[2, 2]
+    if t > 0.0:
+        t = np.sqrt(t + 1.0)
+        out[3] = 0.5 * t
+        t = 0.5 / t
+        out[0] = (m[2, 1] - m[1, 2]) * t
+        out[1] = (m[0, 2] - m[2, 0]) * t
+        out[2] = (m[1, 0] - m[0, 1]) * t
+    else:
+        i = 0
+        if m[1, 1] > m[0, 0]:
+            i = 1
+        if m[2, 2] > m[i, i]:
+            i = 2
+        j = (i + 1) % 3
+        k = (j + 1) % 3
+        t = np.sqrt(m[i, i] - m[j, j] - m[k, k] + 1.0)
+        out[i] = 0.5 * t
+        t = 0.5 / t
+        out[3] = (m[k, j] - m[j, k]) * t
+        out[j] = (m[j, i] + m[i, j]) * t
+        out[k] = (m[k, i] + m[i, k]) * t
+    return out
+
+
+@numba.njit(cache=True)
+def _integrate(kind: np.ndarray, idx_q: np.ndarray, idx_v: np.ndarray, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """``pin.integrate`` for a free-flyer root and revolute joints: ``M0 exp6(dq)`` on the root
+    (its quaternion kept in the previous one's hemisphere, then normalised to first order),
+    plain sums on the angles."""
+    out = q.copy()
+    for j in range(1, len(kind)):
+        if kind[j] != 0:
+            out[idx_q[j]] = q[idx_q[j]] + dq[idx_v[j]]
+            continue
+        iq, iv = idx_q[j], idx_v[j]
+        r0 = _quaternion_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6])
+        lin, ang = dq[iv:iv + 3], dq[iv + 3:iv + 6]
+        t2 = ang[0] * ang[0] + ang[1] * ang[1] + ang[2] * ang[2]
+        t = np.sqrt(t2)
+        # exp6: R = I + a [w] + b [w]^2, translation V lin with V = I + b [w] + c [w]^2
+        if t < 1e-4:  # Taylor series (the closed forms lose digits)
+            a, b, c = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+        else:
+            a, b, c = np.sin(t) / t, (1.0 - np.cos(t)) / t2, (t - np.sin(t)) / (t2 * t)
+        wx = np.array([[0.0, -ang[2], ang[1]], [ang[2], 0.0, -ang[0]], [-ang[1], ang[0], 0.0]])
+        wx2 = _mm3(wx, wx)
+        rexp = np.eye(3) + a * wx + b * wx2
+        pexp = _mv3(np.eye(3) + b * wx + c * wx2, lin)
+        r1 = _mm3(r0, rexp)
+        p1 = q[iq:iq + 3] + _mv3(r0, pexp)
+        quat = _matrix_quaternion(r1)
+        if quat[0] * q[iq + 3] + quat[1] * q[iq + 4] + quat[2] * q[iq + 5] + quat[3] * q[iq + 6] < 0.0:
+            quat = -quat
+        quat *= (3.0 - np.sum(quat * quat)) / 2.0
+        out[iq:iq + 3] = p1
+        out[iq + 3:iq + 7] = quat
+    return out
+
+
+@numba.njit(cache=True)
+def _forward(kind: np.ndarray, parent: np.ndarray, idx_q: np.ndarray, rot: np.ndarray, trans: np.ndarray,
+             q: np.ndarray, o_rot: np.ndarray, o_pos: np.ndarray) -> None:
+    """Every joint's world rotation ``o_rot (n_joints, 3, 3)`` and origin ``o_pos (n_joints, 3)``
+    at ``q``, written in place (no temporaries: at this size allocation is most of the cost)."""
+    o_rot[0] = 0.0
+    o_pos[0] = 0.0
+    for i in range(3):
+        o_rot[0, i, i] = 1.0
+    placed = np.empty((3, 3))
+    local = np.empty((3, 3))
+    for j in range(1, len(kind)):
+        p = parent[j]
+        for a in range(3):
+            o_pos[j, a] = o_pos[p, a] + o_rot[p, a, 0] * trans[j, 0] + o_rot[p, a, 1] * trans[j, 1] + o_rot[p, a, 2] * trans[j, 2]
+            for b in range(3):
+                placed[a, b] = o_rot[p, a, 0] * rot[j, 0, b] + o_rot[p, a, 1] * rot[j, 1, b] + o_rot[p, a, 2] * rot[j, 2, b]
+        i = idx_q[j]
+        if kind[j] == 0:
+            local[:] = _quaternion_matrix(q[i + 3], q[i + 4], q[i + 5], q[i + 6])
+            for a in range(3):
+                o_pos[j, a] += placed[a, 0] * q[i] + placed[a, 1] * q[i + 1] + placed[a, 2] * q[i + 2]
+            for a in range(3):
+                for b in range(3):
+                    o_rot[j, a, b] = placed[a, 0] * local[0, b] + placed[a, 1] * local[1, b] + placed[a, 2] * local[2, b]
+            continue
+        # A revolute joint about local axis e: columns e stay, the other two rotate by q.
+        c, s = np.cos(q[i]), np.sin(q[i])
+        e = kind[j] - 1
+        u, v = (e + 1) % 3, (e + 2) % 3
+        for a in range(3):
+            o_rot[j, a, e] = placed[a, e]
+            o_rot[j, a, u] = placed[a, u] * c + placed[a, v] * s
+            o_rot[j, a, v] = placed[a, v] * c - placed[a, u] * s
+
+
+@numba.njit(cache=True)
+def _positions_into(marker_joint: np.ndarray, marker_local: np.ndarray, o_rot: np.ndarray, o_pos: np.ndarray,
+                    pos: np.ndarray) -> None:
+    """Marker positions ``(n_markers, 3)`` from the joints' placements, in place."""
+    for k in range(len(marker_joint)):
+        j = marker_joint[k]
+        for a in range(3):
+            pos[k, a] = (o_pos[j, a] + o_rot[j, a, 0] * marker_local[k, 0] + o_rot[j, a, 1] * marker_local[k, 1]
+                         + o_rot[j, a, 2] * marker_local[k, 2])
+
+
+@numba.njit(cache=True)
+def _jacobian_into(kind: np.ndarray, idx_v: np.ndarray, support: np.ndarray, support_count: np.ndarray,
+                   o_rot: np.ndarray, o_pos: np.ndarray, pos: np.ndarray, lin: np.ndarray, ang: np.ndarray,
+                   jac: np.ndarray) -> None:
+    """Each marker's translational Jacobian on its support columns, ``jac (n_markers, 3, max_support)``
+    (``jac[k, :, s]`` is the column ``support[k, s]``), in place.
+
+    Each velocity column's world axis (``ang``) and the velocity it gives the world origin
+    (``lin``): Pinocchio's world-frame joint Jacobian. A point p fixed on a moved body then
+    moves by ``lin + ang x p``.
+    """
+    for j in range(1, len(kind)):
+        v = idx_v[j]
+        if kind[j] == 0:  # free flyer: pelvis-frame linear, then angular velocity
+            for c in range(3):
+                for a in range(3):
+                    lin[v + c, a] = o_rot[j, a, c]
+                    ang[v + c, a] = 0.0
+                    ang[v + 3 + c, a] = o_rot[j, a, c]
+            first, count = v + 3, 3
+        else:
+            for a in range(3):
+                ang[v, a] = o_rot[j, a, kind[j] - 1]
+            first, count = v, 1
+        for c in range(first, first + count):
+            lin[c, 0] = o_pos[j, 1] * ang[c, 2] - o_pos[j, 2] * ang[c, 1]
+            lin[c, 1] = o_pos[j, 2] * ang[c, 0] - o_pos[j, 0] * ang[c, 2]
+            lin[c, 2] = o_pos[j, 0] * ang[c, 1] - o_pos[j, 1] * ang[c, 0]
+    for k in range(len(support_count)):
+        px, py, pz = pos[k, 0], pos[k, 1], pos[k, 2]
+        for s in range(support_count[k]):
+            c = support[k, s]
+            jac[k, 0, s] = lin[c, 0] + (ang[c, 1] * pz - ang[c, 2] * py)
+            jac[k, 1, s] = lin[c, 1] + (ang[c, 2] * px - ang[c, 0] * pz)
+            jac[k, 2, s] = lin[c, 2] + (ang[c, 0] * py - ang[c, 1] * px)
+
+
+@numba.njit(cache=True)
+def _markers_compiled(kind, parent, idx_q, idx_v, rot, trans, marker_joint, marker_local, support, support_count, dof_parent,
+                      q):
+    """Marker positions ``(n_markers, 3)`` and Jacobians ``(n_markers, 3, nv)`` at ``q``, as
+    :meth:`MarkerKinematics.positions_and_jacobians` (what the tests compare with Pinocchio)."""
+    n, m, nv = len(kind), len(marker_joint), len(q) - 1
+    o_rot, o_pos = np.empty((n, 3, 3)), np.empty((n, 3))
+    pos = np.empty((m, 3))
+    lin, ang = np.zeros((nv, 3)), np.zeros((nv, 3))
+    compact = np.zeros((m, 3, support.shape[1]))
+    _forward(kind, parent, idx_q, rot, trans, q, o_rot, o_pos)
+    _positions_into(marker_joint, marker_local, o_rot, o_pos, pos)
+    _jacobian_into(kind, idx_v, support, support_count, o_rot, o_pos, pos, lin, ang, compact)
+    jac = np.zeros((m, 3, nv))
+    for k in range(m):
+        for s in range(support_count[k]):
+            jac[k, :, support[k, s]] = compact[k, :, s]
+    return pos, jac
+
+
+@numba.njit(cache=True)
+def _weighted_cost(pos: np.ndarray, target: np.ndarray, w: np.ndarray, seen: np.ndarray) -> float:
+    """``sum_k w_k |p_k - m_k|^2`` over the markers seen."""
+    total = 0.0
+    for k in range(len(pos)):
+        if seen[k]:
+            for i in range(3):
+                total += w[k] * (pos[k, i] - target[k, i]) ** 2
+    return total
+
+
+@numba.njit(cache=True)
+def _tree_cholesky_solve(h: np.ndarray, dof_parent: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``h^-1 b`` for a symmetric positive definite ``h`` with the sparsity of a kinematic tree.
+
+    ``h[i, j]`` (lower triangle, ``j < i``) is non-zero only where column j moves what column i
+    moves, that is where j is i or an ancestor of it (``dof_parent``, -1 at the root): so is
+    J^T J. Factorised ``h = L^T L`` from the leaves up, such a matrix fills in nowhere
+    (Featherstone's LTL factorisation, Rigid Body Dynamics Algorithms, 2008, 6.5): a few
+    thousand operations instead of the dense 70^3 / 6. ``h`` is overwritten by L.
+    """
+    n = len(b)
+    for k in range(n - 1, -1, -1):
+        h[k, k] = np.sqrt(h[k, k])
+        i = dof_parent[k]
+        while i != -1:
+            h[k, i] /= h[k, k]
+            i = dof_parent[i]
+        i = dof_parent[k]
+        while i != -1:
+            j = i
+            while j != -1:
+                h[i, j] -= h[k, i] * h[k, j]
+                j = dof_parent[j]
+            i = dof_parent[i]
+    x = b.copy()
+    for k in range(n - 1, -1, -1):  # L^T y = b
+        x[k] /= h[k, k]
+        i = dof_parent[k]
+        while i != -1:
+            x[i] -= h[k, i] * x[k]
+            i = dof_parent[i]
+    for k in range(n):  # L x = y
+        i = dof_parent[k]
+        while i != -1:
+            x[k] -= h[k, i] * x[i]
+            i = dof_parent[i]
+        x[k] /= h[k, k]
+    return x
+
+
+@numba.njit(cache=True)
+def _fit_frame_compiled(kind, parent, idx_q, idx_v, rot, trans, marker_joint, marker_local, support, support_count,
+                        dof_parent, target, w, q, max_iterations, step_tolerance, cost_tolerance, damping):
+    """Levenberg-Marquardt on one frame (see :func:`solve_ik`): returns the configuration, the
+    iterations used, whether a tolerance was reached, each marker's distance from its target
+    (from the origin if not seen) and which markers were seen."""
+    n, m, nv = len(kind), len(marker_joint), len(q) - 1
+    seen = np.empty(m, dtype=np.bool_)
+    for k in range(m):
+        seen[k] = np.isfinite(target[k, 0]) and np.isfinite(target[k, 1]) and np.isfinite(target[k, 2])
+    o_rot, o_pos = np.empty((n, 3, 3)), np.empty((n, 3))
+    pos, pos_new = np.empty((m, 3)), np.empty((m, 3))
+    lin, ang = np.zeros((nv, 3)), np.zeros((nv, 3))
+    jac = np.zeros((m, 3, support.shape[1]))
+    hess, lhs, grad = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv)
+    _forward(kind, parent, idx_q, rot, trans, q, o_rot, o_pos)
+    _positions_into(marker_joint, marker_local, o_rot, o_pos, pos)
+    _jacobian_into(kind, idx_v, support, support_count, o_rot, o_pos, pos, lin, ang, jac)
+    cost = _weighted_cost(pos, target, w, seen)
+    lam = damping
     done = False
     it = 0
-    sw = np.sqrt(wf)
-    unit = bool(np.all(sw == 1.0))  # every marker seen at weight 1: x * 1.0 is x, skip the products
+    dq = np.zeros(nv)
     for it in range(1, max_iterations + 1):
-        jflat = (jac if unit else jac * sw[:, None, None]).reshape(-1, model.nv)
-        rflat = (res if unit else res * sw[:, None]).reshape(-1)
-        hess = jflat.T @ jflat
-        grad = jflat.T @ rflat
+        # J^T W J (its lower triangle) and J^T W r, marker by marker over the columns that move it
+        # (a marker's support is one branch of the tree, in increasing order).
+        hess[:] = 0.0
+        grad[:] = 0.0
+        for k in range(m):
+            if not seen[k] or w[k] == 0.0:
+                continue
+            cols = support[k]
+            for i in range(3):
+                r = w[k] * (pos[k, i] - target[k, i])
+                for a in range(support_count[k]):
+                    ca = cols[a]
+                    ja = jac[k, i, a]
+                    grad[ca] += ja * r
+                    wa = w[k] * ja
+                    for b in range(a, support_count[k]):
+                        hess[cols[b], ca] += wa * jac[k, i, b]
         while True:
-            dq = -np.linalg.solve(hess + lam * eye, grad)
-            q_new = pin.integrate(model, q, dq)
-            p_new, jac_new = kin.positions_and_jacobians(q_new)
-            res_new = p_new - tgt
-            cost_new = float(np.sum(wf[:, None] * res_new**2))
+            lhs[:] = hess
+            for a in range(nv):
+                lhs[a, a] += lam
+            dq = -_tree_cholesky_solve(lhs, dof_parent, grad)
+            q_new = _integrate(kind, idx_q, idx_v, q, dq)
+            _forward(kind, parent, idx_q, rot, trans, q_new, o_rot, o_pos)
+            _positions_into(marker_joint, marker_local, o_rot, o_pos, pos_new)
+            cost_new = _weighted_cost(pos_new, target, w, seen)
             if cost_new <= cost or lam > 1e6:
                 break
             lam *= 10.0  # the Gauss-Newton step overshot: lean towards gradient descent
-        q, p, jac, res = q_new, p_new, jac_new, res_new
-        step, gain, cost = float(np.linalg.norm(dq)), cost - cost_new, cost_new
-        lam = max(lam / 10.0, settings.damping)
+        q = q_new
+        pos, pos_new = pos_new, pos
+        step = np.sqrt(np.sum(dq * dq))
+        gain = cost - cost_new
+        cost = cost_new
+        lam = max(lam / 10.0, damping)
         # Converged on a small step, or when a step no longer lowers the cost (noisy markers:
         # Gauss-Newton then creeps linearly towards the same minimum).
-        if step < settings.step_tolerance or 0 <= gain <= settings.cost_tolerance * cost:
+        if step < step_tolerance or 0.0 <= gain <= cost_tolerance * cost:
             done = True
             break
-    return _FrameFit(q, it, done, np.linalg.norm(res, axis=1), seen)
+        _jacobian_into(kind, idx_v, support, support_count, o_rot, o_pos, pos, lin, ang, jac)
+    err = np.empty(m)
+    for k in range(m):
+        if seen[k]:
+            err[k] = np.sqrt((pos[k, 0] - target[k, 0]) ** 2 + (pos[k, 1] - target[k, 1]) ** 2
+                             + (pos[k, 2] - target[k, 2]) ** 2)
+        else:
+            err[k] = np.sqrt(pos[k, 0] ** 2 + pos[k, 1] ** 2 + pos[k, 2] ** 2)
+    return q, it, done, err, seen
 
 
 # --------------------------------------------------------------------------------------------
