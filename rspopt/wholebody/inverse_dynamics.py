@@ -264,7 +264,8 @@ def _nearest_body(data: pin.Data, lines: Sequence[tuple[int, np.ndarray, np.ndar
 
 
 class _ContactLines:
-    """One wrench's candidate contact lines, for :func:`_nearest_body` on all of them at once."""
+    """One wrench's candidate contact lines, for :func:`_nearest_body` on all of them and all
+    frames at once."""
 
     def __init__(self, lines: Sequence[tuple[int, np.ndarray, np.ndarray]]) -> None:
         self.lines = lines
@@ -272,21 +273,27 @@ class _ContactLines:
         self.p0 = np.array([p0 for _, p0, _ in lines])
         self.p1 = np.array([p1 for _, _, p1 in lines])
 
-    def nearest(self, data: pin.Data, point: np.ndarray) -> int:
-        """:func:`_nearest_body`, vectorised over the lines; where two lines are nearly as near
-        (a point beyond the shared end of two segments is exactly as near to both), the scalar
-        loop decides among those lines, so that the pick is the loop's to the last bit."""
-        oMi = data.oMi
-        h = np.array([oMi[j].homogeneous for j in self.joints])
-        rot, trans = h[:, :3, :3], h[:, :3, 3]
-        a = np.einsum("lij,lj->li", rot, self.p0) + trans
-        ab = np.einsum("lij,lj->li", rot, self.p1) + trans - a
-        t = np.clip(np.sum((point - a) * ab, axis=1) / np.maximum(np.sum(ab * ab, axis=1), 1e-18), 0.0, 1.0)
-        d = np.sqrt(np.sum((point - (a + t[:, None] * ab)) ** 2, axis=1))
-        near = np.flatnonzero(d <= d.min() * (1.0 + 1e-9) + 1e-18)
-        if len(near) != 1:  # only the near-tied lines can hold the loop's minimum (none: a NaN point)
-            return _nearest_body(data, self.lines, point, near.tolist() or None)
-        return int(near[0])
+    def nearest(self, placements: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, dict[int, list[int]]]:
+        """:func:`_nearest_body` at every frame, vectorised over frames and lines.
+
+        ``placements`` is ``(n, n_lines, 4, 4)``: each line's joint placement at each frame;
+        ``points`` is ``(n, 3)``. Returns the pick per frame, -1 where two lines are nearly as
+        near (a point beyond the shared end of two segments is exactly as near to both), with
+        those frames' near-tied lines: there the scalar loop decides, so that the pick is the
+        loop's to the last bit (none listed: a NaN point, the loop over all lines).
+        """
+        rot, trans = placements[:, :, :3, :3], placements[:, :, :3, 3]
+        a = np.einsum("klij,lj->kli", rot, self.p0) + trans
+        ab = np.einsum("klij,lj->kli", rot, self.p1) + trans - a
+        rel = points[:, None, :] - a
+        t = np.clip(np.sum(rel * ab, axis=2) / np.maximum(np.sum(ab * ab, axis=2), 1e-18), 0.0, 1.0)
+        d = np.sqrt(np.sum((points[:, None, :] - (a + t[:, :, None] * ab)) ** 2, axis=2))
+        with np.errstate(invalid="ignore"):
+            near = d <= d.min(axis=1, keepdims=True) * (1.0 + 1e-9) + 1e-18
+        single = near.sum(axis=1) == 1
+        picks = np.where(single, np.argmax(near, axis=1), -1)
+        ties = {int(k): np.flatnonzero(near[k]).tolist() for k in np.flatnonzero(~single)}
+        return picks, ties
 
 
 def _motion_arrays(human: HumanModel, q, v, a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -350,13 +357,33 @@ def inverse_dynamics(
     no_force = pin.StdVec_Force()
     for _ in range(model.njoints):
         no_force.append(pin.Force.Zero())
+    # Each wrench's contact body at every loaded frame, from the candidate joints' placements
+    # gathered in one pass (per frame and wrench, the small array operations of the pick were
+    # half of the inverse dynamics' time).
+    joints = sorted({j for c in nearest.values() for j in c.joints})
+    loaded = np.flatnonzero(np.any([active[w.label] for w in wrenches], axis=0)) if wrenches else np.empty(0, int)
+    placements = np.empty((n, len(joints), 4, 4))
+    for k in loaded:
+        pin.forwardKinematics(model, data, q[k])
+        oMi = data.oMi
+        placements[k] = [oMi[j].homogeneous for j in joints]
+    picks, ties = {}, {}
+    for w in wrenches:
+        on = np.flatnonzero(active[w.label])
+        c = nearest[w.label]
+        picked, tied = c.nearest(placements[on][:, [joints.index(j) for j in c.joints]], w.point_m[on])
+        picks[w.label] = np.full(n, -1)
+        picks[w.label][on] = picked
+        ties[w.label] = {int(on[i]): cand for i, cand in tied.items()}
     for k in range(n):
         pin.forwardKinematics(model, data, q[k])
         fext = no_force.copy()  # a copy of the zero forces: cheaper than building the vector per frame
         for w in wrenches:
             if not active[w.label][k]:
                 continue
-            pick = nearest[w.label].nearest(data, w.point_m[k])
+            pick = int(picks[w.label][k])
+            if pick < 0:
+                pick = _nearest_body(data, lines[w.label], w.point_m[k], ties[w.label][k] or None)
             jid = lines[w.label][pick][0]
             contact_body[w.label][k] = w.bodies[pick]
             f = w.force_n[k]
