@@ -76,6 +76,28 @@ def test_c3d_reads_back_with_the_77_labels(twin, tmp_path):
     assert err.max() < 0.01
 
 
+def test_plate_extraction_equals_ezc3ds(twin, tmp_path):
+    # Oracle: ezc3d's own force-platform module (read_c3d computes the same formulas in NumPy),
+    # on the twin's type-2 plates and, where the shared data are present, a lab's type-4 plate.
+    from pathlib import Path
+
+    import ezc3d
+
+    from rspopt.identification.measured.c3d import _platforms
+
+    files = [write_twin_c3d(twin, tmp_path / "twin.c3d")]
+    lab = Path(__file__).resolve().parents[2] / "shared" / "data" / "fukuchi2017-rbds001" / "RBDS001runT35.c3d"
+    files += [lab] if lab.exists() else []
+    for path in files:
+        mine = _platforms(ezc3d.c3d(str(path)))
+        theirs = ezc3d.c3d(str(path), extract_forceplat_data=True)["data"]["platform"]
+        assert mine is not None and len(mine) == len(theirs) > 0
+        for a, b in zip(mine, theirs):
+            assert (a["unit_force"], a["unit_moment"], a["unit_position"]) == (b["unit_force"], b["unit_moment"], b["unit_position"])
+            for key in ("force", "moment", "center_of_pressure", "Tz"):
+                np.testing.assert_allclose(a[key], b[key], rtol=1e-12, atol=1e-9, err_msg=f"{path.name} {key}")
+
+
 def test_layer_a_recovers_the_blade_stiffness(twin, tmp_path):
     # The lab's processing: stances from plates and force-integrated COM, legs from foot markers.
     trial = read_c3d(write_twin_c3d(twin, tmp_path / "twin.c3d"))

@@ -169,7 +169,7 @@ def _param(params: dict, group: str, name: str) -> np.ndarray | None:
     return None if entry is None else np.ravel(np.asarray(entry["value"]))
 
 
-def _check_parameters(p: Path, h: C3DHeader, c: ezc3d.c3d) -> None:
+def _check_parameters(p: Path, h: C3DHeader, c: ezc3d.c3d, platforms: list) -> None:
     """The parameters against the header and each other (each mismatch names both values)."""
     params = c["parameters"]
     rate = _param(params, "POINT", "RATE")
@@ -205,10 +205,92 @@ def _check_parameters(p: Path, h: C3DHeader, c: ezc3d.c3d) -> None:
         if channels.max() > h.n_analog_channels:
             raise InputError(f"FORCE_PLATFORM:CHANNEL names analog channel {int(channels.max())}, the file has "
                              f"{h.n_analog_channels}", file=p, field="FORCE_PLATFORM:CHANNEL")
-        found = len(c["data"].get("platform", []))
+        found = len(platforms)
         if found != n_plates:
             raise InputError(f"FORCE_PLATFORM:USED says {n_plates} plates, {found} could be read", file=p,
                              field="FORCE_PLATFORM:USED", value=n_plates)
+
+
+_NUMPY_PLATE_TYPES = (2, 4)
+"""Plate types whose wrench is computed here from the analog channels (six channels Fx, Fy, Fz,
+Mx, My, Mz; type 4 through its 6 x 6 calibration matrix); other types go through ezc3d."""
+
+
+def _raw(params: dict, group: str, name: str) -> np.ndarray | None:
+    """A parameter's values in the file's order (ezc3d reshapes them column-major)."""
+    entry = params.get(group, {}).get(name)
+    return None if entry is None else np.ravel(np.asarray(entry["value"]), order="F")
+
+
+def _platforms(c: ezc3d.c3d) -> list[dict] | None:
+    """ezc3d's force-platform extraction (``ForcePlatform::extractData``) in NumPy, or ``None``
+    when a plate is of another type or its parameters are incomplete (ezc3d then extracts, and
+    names what is wrong).
+
+    The same formulas as ezc3d: plate axes from the corners (x = c0 - c1, y = c0 - c3, z = x x y,
+    y = z x x), the origin's sign made negative in z, moments moved to the plate centre
+    (``M + F x origin``), COP ``(-My / Fz, Mx / Fz, 0)`` in the plate, ``Tz = M + F x COP``; then
+    into the lab with the plate axes and the corners' mean. ezc3d's Python wrapper converts each
+    sample of each plate to NumPy one at a time: 0.7 s for a seven-plate file of 4,350 samples,
+    ten times the rest of the read.
+    """
+    params = c["parameters"]
+    fp = params.get("FORCE_PLATFORM", {})
+    used = _raw(params, "FORCE_PLATFORM", "USED")
+    n_plates = int(used[0]) if used is not None and used.size else 0
+    types, corners, origins = (_raw(params, "FORCE_PLATFORM", k) for k in ("TYPE", "CORNERS", "ORIGIN"))
+    channels = fp.get("CHANNEL")
+    if (not n_plates or types is None or corners is None or origins is None or channels is None
+            or types.size < n_plates or corners.size < 12 * n_plates or origins.size < 3 * n_plates
+            or any(int(t) not in _NUMPY_PLATE_TYPES for t in types[:n_plates])):
+        return None
+    chan = np.asarray(channels["value"])
+    if chan.ndim == 1:
+        chan = chan[:, None]
+    if chan.shape[0] < 6 or chan.shape[1] < n_plates:
+        return None
+    analogs = np.asarray(c["data"]["analogs"], dtype=float)[0]  # (channels, samples)
+    cal = fp.get("CAL_MATRIX")
+    units = params.get("POINT", {}).get("UNITS", {}).get("value", [])
+    unit_position = units[0] if len(units) else "m"
+    funits = fp.get("UNITS", {}).get("value", [])
+    unit_force = funits[0] if len(funits) else "N"
+    out = []
+    for i in range(n_plates):
+        kind = int(types[i])
+        corner = corners[12 * i: 12 * (i + 1)].reshape(4, 3).astype(float)
+        origin = origins[3 * i: 3 * (i + 1)].astype(float)
+        if origin[2] > 0.0:
+            origin = -origin
+        x, y = corner[0] - corner[1], corner[0] - corner[3]
+        z = np.cross(x, y)
+        y = np.cross(z, x)
+        axes = np.column_stack([x / np.linalg.norm(x), y / np.linalg.norm(y), z / np.linalg.norm(z)])
+        idx = chan[:6, i].astype(int) - 1
+        if idx.min() < 0 or idx.max() >= len(analogs):
+            return None
+        raw = analogs[idx]  # (6, samples)
+        if kind == 4:
+            values = None if cal is None else np.ravel(np.asarray(cal["value"]), order="F")
+            if values is None:
+                return None
+            if values.size == 0:
+                matrix = np.eye(6)
+            else:
+                dims = np.shape(cal["value"])
+                skip = int(dims[0]) * int(dims[1]) if len(dims) >= 2 else 36
+                if len(dims) < 3 or dims[2] <= i:
+                    return None
+                matrix = values[skip * i: skip * i + 36].reshape(6, 6).T  # C(r, s) = val[s * 6 + r]
+            raw = matrix @ raw
+        with np.errstate(divide="ignore", invalid="ignore"):  # an unloaded plate's COP is inf or NaN, as ezc3d's
+            force, moment = raw[:3], raw[3:] + np.cross(raw[:3], origin, axis=0)
+            cop = np.array([-moment[1] / force[2], moment[0] / force[2], np.zeros(force.shape[1])])
+            tz = moment - np.cross(force, -cop, axis=0)
+            out.append({"unit_force": unit_force, "unit_moment": unit_force + unit_position,
+                        "unit_position": unit_position, "force": axes @ force, "moment": axes @ moment,
+                        "center_of_pressure": axes @ cop + corner.mean(axis=0)[:, None], "Tz": axes @ tz})
+    return out
 
 
 def read_c3d(
@@ -247,11 +329,15 @@ def read_c3d(
     p = _existing(path)
     header = check_c3d(p)
     try:
-        c = ezc3d.c3d(str(p), extract_forceplat_data=True)
+        c = ezc3d.c3d(str(p))
+        platforms = _platforms(c) if header.n_analog_channels else []
+        if platforms is None:  # a plate type or layout that ezc3d extracts (or rejects)
+            c = ezc3d.c3d(str(p), extract_forceplat_data=True)
+            platforms = c["data"].get("platform", [])
     except Exception as exc:  # ezc3d raises bare RuntimeError/OSError/ValueError on bad files
         raise InputError(f"cannot read as C3D ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})",
                          file=p) from exc
-    _check_parameters(p, header, c)
+    _check_parameters(p, header, c, platforms)
     params = c["parameters"]
     markers = None
     pts = np.asarray(c["data"]["points"], dtype=float)
@@ -270,7 +356,7 @@ def read_c3d(
         rate = _rate(rate, file=p, field="POINT:RATE")
         markers = (labels, rate, marker_pos, first / rate)
 
-    plates = [pf for pf in c["data"].get("platform", []) if np.asarray(pf["force"]).shape[-1] > 0]
+    plates = [pf for pf in platforms if np.asarray(pf["force"]).shape[-1] > 0]
     if not plates:
         if require_forces:
             raise InputError("no force plate data (FORCE_PLATFORM group absent, unused or without analog samples)", file=p, field="FORCE_PLATFORM")
