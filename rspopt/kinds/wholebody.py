@@ -17,9 +17,14 @@ and :func:`wholebody_sections`), so Pinocchio and the science are deferred
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
 import time
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Mapping
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -271,6 +276,57 @@ class WholeBodySummary(Summary):
 # --------------------------------------------------------------------------------------------
 
 
+def _ignore_sigint() -> None:
+    """A background worker leaves SIGINT to the run (``errors.catch_interrupts`` in the parent)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def _background() -> Iterator[ProcessPoolExecutor | None]:
+    """One worker process beside the run when the machine has a second core (else ``None``).
+
+    The twins' SLIP sprints and motions, the blades' SLIP sprints and the GIFs need nothing the
+    run computes later, so the worker makes them ahead while this process analyses the twins,
+    fits the maps and runs IK and ID (forked: it starts with every module already imported).
+    Their time is not in this process's accounting ledger.
+    """
+    if (os.cpu_count() or 1) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        yield None
+        return
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
+                               initializer=_ignore_sigint)
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _ahead(pool: ProcessPoolExecutor | None, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Callable[[], Any]:
+    """``fn(*args, **kwargs)`` started in the background worker; returns what gives its result.
+
+    Without a worker, or when the worker's call failed, the call runs here instead: a failure
+    is then raised as it would be without a worker (an ``InputError`` naming its field, which a
+    result from another process would not carry).
+    """
+    future = pool.submit(fn, *args, **kwargs) if pool is not None else None
+
+    def result() -> Any:
+        if future is not None:
+            try:
+                return future.result()
+            except Exception:  # run it here: the same function, so the same result or the same error
+                pass
+        return fn(*args, **kwargs)
+
+    return result
+
+
+def _blade_sprint(blade: SimBlade, base: TwinTrial, n_stances: int) -> tuple:
+    """The SLIP sprint of ``blade`` on its base twin's legs and strategy (what
+    :func:`rspopt.wholebody.pipeline.simulate_blade` simulates)."""
+    return twin.slip_sprint(base.biped.with_blade(K=blade.K, D=blade.D), base.settings, n_stances)
+
+
 def _rms(a: np.ndarray, b: np.ndarray, part: slice = slice(None)) -> float:
     """RMS of ``a - b`` over ``part`` (NaN skipped; NaN when nothing is left)."""
     return float(np.sqrt(np.nanmean((a[part] - b[part]) ** 2)))
@@ -311,8 +367,10 @@ def _noise_free_check(study: WholeBodyStudy, name: str, trial: TwinTrial, out: R
 
 
 def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: Progress,
-                messages: list[str]) -> tuple[TwinTrial, TrialAnalysis, np.ndarray, dict, bool]:
-    """One twin: made, written as C3D, through layers A and C, checked against its truth.
+                messages: list[str], made: Callable[[], TwinTrial] | None = None,
+                ) -> tuple[TwinTrial, TrialAnalysis, np.ndarray, dict, bool]:
+    """One twin: made (or taken from ``made``, a :func:`make_twin` started ahead), written as
+    C3D, through layers A and C, checked against its truth.
 
     Returns the trial, its analysis, its known hip torque over prosthetic stance, its summary
     entry and whether its solves and checks passed.
@@ -321,7 +379,7 @@ def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: P
     name = cfg.name
     progress.step(f"twin {name}: generating and writing C3D")
     try:
-        trial = twin.make_twin(cfg, subject=study.subject)
+        trial = made() if made is not None else twin.make_twin(cfg, subject=study.subject)
     except InputError as err:  # name the problem file's trial, not the settings object
         raise InputError(err.reason, file=study.source, field=f"twin.trials[{i_trial}].{err.field.rsplit('.', 1)[-1]}",
                          **({"value": err.value} if err.has_value else {})) from None
@@ -428,18 +486,26 @@ def _maps(study: WholeBodyStudy, twins: Mapping[str, TwinTrial], analyses: Mappi
 
 def _blade(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial], maps: Mapping[str, tuple],
            true_hip: Mapping[str, np.ndarray], form: str, out: RunFolder, progress: Progress,
-           messages: list[str]) -> tuple[BladeRun, dict, np.ndarray | None, bool]:
-    """One blade simulated on its base twin's legs, reconstructed through its map, IK and ID.
+           messages: list[str], sprint: Callable[[], tuple],
+           pool: ProcessPoolExecutor | None) -> tuple[BladeRun, dict, np.ndarray | None, bool, Callable[[], Any]]:
+    """One blade simulated on its base twin's legs (``sprint``: its SLIP sprint, started ahead),
+    reconstructed through its map, IK and ID.
 
     Returns the run, its summary entry, the known hip torque of the twin that wore the blade
-    (``None`` when no twin did) and whether IK converged with no frame left out.
+    (``None`` when no twin did), whether IK converged with no frame left out, and what waits
+    for its GIF (drawn by the background worker ``pool``).
     """
     rec = blade.base or study.map_recording
     base = twins[rec]
     fit, inputs, markers = maps[rec]
     progress.step(f"blade {blade.name}: SLIP on the {rec} twin's legs, reconstruction ({form}), IK, ID")
+    try:
+        steps = sprint()
+    except InputError:
+        steps = None  # simulate_blade raises it again, naming the blade
     run = pipeline.simulate_blade(blade, base.biped, base.human, fit, inputs, markers, settings=base.settings,
-                                  n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz, blend_frames=study.blend_frames)
+                                  n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz, blend_frames=study.blend_frames,
+                                  sprint=steps)
     # Frames whose reconstructed markers no rigid body fits are not a motion: left out.
     good = run.ik_rms_mm <= study.max_ik_rms_mm
     hip = pipeline.stance_profile(np.where(good, run.hip_torque_n_m, np.nan), run.stance_leg)
@@ -476,7 +542,8 @@ def _blade(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial
         # through the same IK, filter and ID (splits the error into filter and map).
         perfect = pipeline.simulate_blade(blade, base.biped, base.human, fit, inputs, markers, settings=base.settings,
                                           n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz,
-                                          blend_frames=study.blend_frames, markers_m=twins[same[0]].markers_true_m)
+                                          blend_frames=study.blend_frames, markers_m=twins[same[0]].markers_true_m,
+                                          sprint=steps)
         hip_perfect = pipeline.stance_profile(perfect.hip_torque_n_m, perfect.stance_leg)
         entry["hip_vs_twin_n_m"] = {
             "twin": same[0], "twin_peak_extensor": float(np.nanmax(ref)), "twin_peak_flexor": float(-np.nanmin(ref)),
@@ -488,10 +555,10 @@ def _blade(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial
                   bending_n_m=run.bending_n_m, residual_pct_bw=run.residual_pct_bw, ik_rms_mm=run.ik_rms_mm,
                   stance_leg=run.stance_leg.astype(str), q=run.q)
     # The whole-body sprint of this blade as a stick figure (the model's own skeleton).
-    plots.animate_model(base.human.model, run.q, out.path(f"exports/{blade.name}_wholebody.gif"),
-                        rate_hz=1.0 / float(np.median(np.diff(run.t_s))), duration_s=1.5,
-                        title=f"{blade.label}: whole body reconstructed from the SLIP")
-    return run, entry, ref, run.ik_success and left_out == 0.0
+    gif = _ahead(pool, plots.animate_model, base.human.model, run.q, out.path(f"exports/{blade.name}_wholebody.gif"),
+                 rate_hz=1.0 / float(np.median(np.diff(run.t_s))), duration_s=1.5,
+                 title=f"{blade.label}: whole body reconstructed from the SLIP")
+    return run, entry, ref, run.ik_success and left_out == 0.0, gif
 
 
 def _figures(out: RunFolder, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel, max_rms_mm: float,
@@ -523,28 +590,39 @@ def run(study: WholeBodyStudy, out: RunFolder, *, progress: Progress = QUIET) ->
     t0 = time.perf_counter()
     messages: list[str] = []
     twins, analyses, true_hip, twin_entries, ok = {}, {}, {}, {}, True
-    for i_trial, cfg in enumerate(study.twins):
-        trial, an, hip, entry, passed = _twin_trial(study, i_trial, out, progress, messages)
-        twins[cfg.name], analyses[cfg.name], true_hip[cfg.name], twin_entries[cfg.name] = trial, an, hip, entry
+    with _background() as pool:
+        made = [_ahead(pool, twin.make_twin, cfg, subject=study.subject) for cfg in study.twins]
+        sprints = {}
+        for i_trial, cfg in enumerate(study.twins):
+            trial, an, hip, entry, passed = _twin_trial(study, i_trial, out, progress, messages, made[i_trial])
+            twins[cfg.name], analyses[cfg.name], true_hip[cfg.name], twin_entries[cfg.name] = trial, an, hip, entry
+            ok &= passed
+            # The blades on this twin's legs: their SLIP sprints are made ahead too.
+            for blade in study.blades:
+                if (blade.base or study.map_recording) == cfg.name:
+                    sprints[blade.name] = _ahead(pool, _blade_sprint, blade, trial, study.sim_stances)
+        an = analyses[study.map_recording]
+        reconstruction, no_worse, passed = _reconstruction(an, out, messages)
         ok &= passed
-    an = analyses[study.map_recording]
-    reconstruction, no_worse, passed = _reconstruction(an, out, messages)
-    ok &= passed
-    form = "quadratic" if "quadratic" in study.forms else study.forms[0]
-    maps, map_entries, passed = _maps(study, twins, analyses, form, progress, messages)
-    ok &= passed
-    runs, blade_entries, references = [], {}, {}
-    for blade in study.blades:
-        run_, entry, ref, passed = _blade(study, blade, twins, maps, true_hip, form, out, progress, messages)
-        runs.append(run_)
-        blade_entries[blade.name] = entry
-        if ref is not None:
-            references[blade.label] = ref
+        form = "quadratic" if "quadratic" in study.forms else study.forms[0]
+        maps, map_entries, passed = _maps(study, twins, analyses, form, progress, messages)
         ok &= passed
-    for rec in dict.fromkeys(b.base or study.map_recording for b in study.blades):
-        # The digital human of each base recording, for other tools (Pinocchio, ROS, OpenSim importers).
-        out.write_text(f"exports/human_{rec}.urdf", twins[rec].human.urdf)
-    _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm, references)
+        runs, blade_entries, references, gifs = [], {}, {}, []
+        for blade in study.blades:
+            run_, entry, ref, passed, gif = _blade(study, blade, twins, maps, true_hip, form, out, progress, messages,
+                                                   sprints[blade.name], pool)
+            runs.append(run_)
+            blade_entries[blade.name] = entry
+            gifs.append(gif)
+            if ref is not None:
+                references[blade.label] = ref
+            ok &= passed
+        for rec in dict.fromkeys(b.base or study.map_recording for b in study.blades):
+            # The digital human of each base recording, for other tools (Pinocchio, ROS, OpenSim importers).
+            out.write_text(f"exports/human_{rec}.urdf", twins[rec].human.urdf)
+        _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm, references)
+        for gif in gifs:
+            gif()
     return WholeBodySummary(
         kind=study.kind, name=study.name, description=study.description, messages=tuple(messages), success=bool(ok),
         twins=twin_entries, reconstruction=reconstruction, maps=map_entries, blades=blade_entries,

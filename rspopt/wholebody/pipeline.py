@@ -518,6 +518,7 @@ def simulate_blade(
     ik_max_iterations: int = 1000,
     blend_frames: int = 3,
     markers_m: np.ndarray | None = None,
+    sprint: tuple | None = None,
 ) -> BladeRun:
     """Simulate the SLIP with ``blade`` on ``base``'s legs, reconstruct, run IK and ID.
 
@@ -531,12 +532,14 @@ def simulate_blade(
 
     ``markers_m`` (frames from the same start, at ``rate_hz``) replaces the reconstruction: with
     the true markers of the twin that wore the blade, the run shows what a perfect
-    reconstruction would give through the same IK, filter and ID.
+    reconstruction would give through the same IK, filter and ID. ``sprint`` is the blade's
+    ``(steps, start)`` from :func:`rspopt.wholebody.twin.slip_sprint` when already made (the
+    same for both ways of one blade).
     """
     biped = base.with_blade(K=blade.K, D=blade.D)
     g = GRAVITY_M_PER_S2
     try:
-        steps, start = slip_sprint(biped, settings, n_stances, g=g)
+        steps, start = slip_sprint(biped, settings, n_stances, g=g) if sprint is None else sprint
     except InputError as err:
         raise InputError(err.reason, field=f"blades.{blade.name}", value=blade.K) from None
     t_end = float(steps.t_liftoff_s[n_stances - 1]) + 0.02
