@@ -381,17 +381,35 @@ class _Tree:
             self.support[k, :len(cols)] = cols
         # Each velocity column's parent column (-1 at the root): the free flyer's six columns are
         # a chain (its 6 x 6 block is dense), a joint's column hangs from its parent's last one.
-        self.dof_parent = np.full(model.nv, -1, dtype=np.int64)
+        dof_parent = np.full(model.nv, -1, dtype=np.int64)
         for j in range(1, n):
             v, p = model.joints[j].idx_v, model.parents[j]
-            self.dof_parent[v] = model.joints[p].idx_v + model.joints[p].nv - 1 if p > 0 else -1
+            dof_parent[v] = model.joints[p].idx_v + model.joints[p].nv - 1 if p > 0 else -1
             for c in range(1, model.joints[j].nv):
-                self.dof_parent[v + c] = v + c - 1
+                dof_parent[v + c] = v + c - 1
+        # ... listed once per column, nearest first (the factorisation walks them).
+        chains = []
+        for c in range(model.nv):
+            chain, a = [], dof_parent[c]
+            while a != -1:
+                chain.append(a)
+                a = dof_parent[a]
+            chains.append(chain)
+        self.depth = np.array([len(ch) for ch in chains], dtype=np.int64)
+        self.ancestors = np.zeros((model.nv, max(1, int(self.depth.max()))), dtype=np.int64)
+        for c, chain in enumerate(chains):
+            self.ancestors[c, :len(chain)] = chain
+        # Markers on one body share its support: grouped, their Gauss-Newton terms are summed
+        # in one small dense block per body before they are scattered into the 70 x 70 matrix.
+        self.group_order = np.argsort(self.marker_joint, kind="stable").astype(np.int64)
+        starts = np.flatnonzero(np.diff(self.marker_joint[self.group_order])) + 1
+        self.group_start = np.concatenate([[0], starts, [len(self.marker_joint)]]).astype(np.int64)
 
     def args(self) -> tuple:
         """The arrays, in the order the compiled functions take them."""
         return (self.kind, self.parent, self.idx_q, self.idx_v, self.rot, self.trans, self.marker_joint,
-                self.marker_local, self.support, self.support_count, self.dof_parent)
+                self.marker_local, self.support, self.support_count, self.ancestors, self.depth, self.group_order,
+                self.group_start)
 
 
 @numba.njit(cache=True)
@@ -576,8 +594,8 @@ def _jacobian_into(kind: np.ndarray, idx_v: np.ndarray, support: np.ndarray, sup
 
 
 @numba.njit(cache=True)
-def _markers_compiled(kind, parent, idx_q, idx_v, rot, trans, marker_joint, marker_local, support, support_count, dof_parent,
-                      q):
+def _markers_compiled(kind, parent, idx_q, idx_v, rot, trans, marker_joint, marker_local, support, support_count,
+                      ancestors, depth, group_order, group_start, q):
     """Marker positions ``(n_markers, 3)`` and Jacobians ``(n_markers, 3, nv)`` at ``q``, as
     :meth:`MarkerKinematics.positions_and_jacobians` (what the tests compare with Pinocchio)."""
     n, m, nv = len(kind), len(marker_joint), len(q) - 1
@@ -607,48 +625,42 @@ def _weighted_cost(pos: np.ndarray, target: np.ndarray, w: np.ndarray, seen: np.
 
 
 @numba.njit(cache=True)
-def _tree_cholesky_solve(h: np.ndarray, dof_parent: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _tree_cholesky_solve(h: np.ndarray, ancestors: np.ndarray, depth: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``h^-1 b`` for a symmetric positive definite ``h`` with the sparsity of a kinematic tree.
 
     ``h[i, j]`` (lower triangle, ``j < i``) is non-zero only where column j moves what column i
-    moves, that is where j is i or an ancestor of it (``dof_parent``, -1 at the root): so is
-    J^T J. Factorised ``h = L^T L`` from the leaves up, such a matrix fills in nowhere
-    (Featherstone's LTL factorisation, Rigid Body Dynamics Algorithms, 2008, 6.5): a few
+    moves, that is where j is i or one of its ancestors (``ancestors[i, :depth[i]]``, nearest
+    first): so is J^T J. Factorised ``h = L^T L`` from the leaves up, such a matrix fills in
+    nowhere (Featherstone's LTL factorisation, Rigid Body Dynamics Algorithms, 2008, 6.5): a few
     thousand operations instead of the dense 70^3 / 6. ``h`` is overwritten by L.
     """
     n = len(b)
     for k in range(n - 1, -1, -1):
-        h[k, k] = np.sqrt(h[k, k])
-        i = dof_parent[k]
-        while i != -1:
-            h[k, i] /= h[k, k]
-            i = dof_parent[i]
-        i = dof_parent[k]
-        while i != -1:
-            j = i
-            while j != -1:
-                h[i, j] -= h[k, i] * h[k, j]
-                j = dof_parent[j]
-            i = dof_parent[i]
+        d = np.sqrt(h[k, k])
+        h[k, k] = d
+        for p in range(depth[k]):
+            h[k, ancestors[k, p]] /= d
+        for p in range(depth[k]):
+            i = ancestors[k, p]
+            hki = h[k, i]
+            for r in range(p, depth[k]):
+                h[i, ancestors[k, r]] -= hki * h[k, ancestors[k, r]]
     x = b.copy()
     for k in range(n - 1, -1, -1):  # L^T y = b
         x[k] /= h[k, k]
-        i = dof_parent[k]
-        while i != -1:
-            x[i] -= h[k, i] * x[k]
-            i = dof_parent[i]
+        for p in range(depth[k]):
+            x[ancestors[k, p]] -= h[k, ancestors[k, p]] * x[k]
     for k in range(n):  # L x = y
-        i = dof_parent[k]
-        while i != -1:
-            x[k] -= h[k, i] * x[i]
-            i = dof_parent[i]
+        for p in range(depth[k]):
+            x[k] -= h[k, ancestors[k, p]] * x[ancestors[k, p]]
         x[k] /= h[k, k]
     return x
 
 
 @numba.njit(cache=True)
 def _fit_frame_compiled(kind, parent, idx_q, idx_v, rot, trans, marker_joint, marker_local, support, support_count,
-                        dof_parent, target, w, q, max_iterations, step_tolerance, cost_tolerance, damping):
+                        ancestors, depth, group_order, group_start, target, w, q, max_iterations, step_tolerance,
+                        cost_tolerance, damping):
     """Levenberg-Marquardt on one frame (see :func:`solve_ik`): returns the configuration, the
     iterations used, whether a tolerance was reached, each marker's distance from its target
     (from the origin if not seen) and which markers were seen."""
@@ -661,6 +673,7 @@ def _fit_frame_compiled(kind, parent, idx_q, idx_v, rot, trans, marker_joint, ma
     lin, ang = np.zeros((nv, 3)), np.zeros((nv, 3))
     jac = np.zeros((m, 3, support.shape[1]))
     hess, lhs, grad = np.zeros((nv, nv)), np.zeros((nv, nv)), np.zeros(nv)
+    block, block_grad = np.zeros((support.shape[1], support.shape[1])), np.zeros(support.shape[1])
     _forward(kind, parent, idx_q, rot, trans, q, o_rot, o_pos)
     _positions_into(marker_joint, marker_local, o_rot, o_pos, pos)
     _jacobian_into(kind, idx_v, support, support_count, o_rot, o_pos, pos, lin, ang, jac)
@@ -670,28 +683,36 @@ def _fit_frame_compiled(kind, parent, idx_q, idx_v, rot, trans, marker_joint, ma
     it = 0
     dq = np.zeros(nv)
     for it in range(1, max_iterations + 1):
-        # J^T W J (its lower triangle) and J^T W r, marker by marker over the columns that move it
-        # (a marker's support is one branch of the tree, in increasing order).
+        # J^T W J (its lower triangle) and J^T W r over the columns that move each body's
+        # markers (a support is one branch of the tree, in increasing order), body by body.
         hess[:] = 0.0
         grad[:] = 0.0
-        for k in range(m):
-            if not seen[k] or w[k] == 0.0:
-                continue
-            cols = support[k]
-            for i in range(3):
-                r = w[k] * (pos[k, i] - target[k, i])
-                for a in range(support_count[k]):
-                    ca = cols[a]
-                    ja = jac[k, i, a]
-                    grad[ca] += ja * r
-                    wa = w[k] * ja
-                    for b in range(a, support_count[k]):
-                        hess[cols[b], ca] += wa * jac[k, i, b]
+        for g in range(len(group_start) - 1):
+            cols = support[group_order[group_start[g]]]
+            s = support_count[group_order[group_start[g]]]
+            block[:s, :s] = 0.0
+            block_grad[:s] = 0.0
+            for member in range(group_start[g], group_start[g + 1]):
+                k = group_order[member]
+                if not seen[k] or w[k] == 0.0:
+                    continue
+                for i in range(3):
+                    r = w[k] * (pos[k, i] - target[k, i])
+                    for a in range(s):
+                        ja = jac[k, i, a]
+                        block_grad[a] += ja * r
+                        wa = w[k] * ja
+                        for b in range(a, s):
+                            block[a, b] += wa * jac[k, i, b]
+            for a in range(s):
+                grad[cols[a]] += block_grad[a]
+                for b in range(a, s):
+                    hess[cols[b], cols[a]] += block[a, b]
         while True:
             lhs[:] = hess
             for a in range(nv):
                 lhs[a, a] += lam
-            dq = -_tree_cholesky_solve(lhs, dof_parent, grad)
+            dq = -_tree_cholesky_solve(lhs, ancestors, depth, grad)
             q_new = _integrate(kind, idx_q, idx_v, q, dq)
             _forward(kind, parent, idx_q, rot, trans, q_new, o_rot, o_pos)
             _positions_into(marker_joint, marker_local, o_rot, o_pos, pos_new)
