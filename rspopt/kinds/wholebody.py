@@ -24,6 +24,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping
 
 import numpy as np
@@ -285,8 +286,9 @@ def _ignore_sigint() -> None:
 def _background() -> Iterator[ProcessPoolExecutor | None]:
     """One worker process beside the run when the machine has a second core (else ``None``).
 
-    The twins' SLIP sprints and motions, the blades' SLIP sprints and the GIFs need nothing the
-    run computes later, so the worker makes them ahead while this process analyses the twins,
+    The twins (SLIP sprint, whole-body motion, plates, and their known hip torque and Newton
+    residual), the blades' SLIP sprints and the GIFs need nothing the run computes later, so
+    the worker makes them ahead while this process analyses the twins,
     fits the maps and runs IK and ID (forked: it starts with every module already imported).
     Their time is not in this process's accounting ledger.
     """
@@ -321,6 +323,16 @@ def _ahead(pool: ProcessPoolExecutor | None, fn: Callable[..., Any], *args: Any,
     return result
 
 
+def _twin_and_truth(cfg: TwinSettings, subject: Any) -> tuple[TwinTrial, dict]:
+    """A twin and what is known of it without any analysis: its true hip torque over prosthetic
+    stance (its true motion and forces, no filter) and the Newton residual of its plates,
+    noise-free and recorded (:meth:`rspopt.wholebody.twin.TwinTrial.newton_residual_n`)."""
+    trial = twin.make_twin(cfg, subject=subject)
+    hip = trial.true_inverse_dynamics().hip_torque("prosthetic")[:, 0]
+    return trial, {"true_hip": pipeline.stance_profile(hip, trial.stance_leg),
+                   "newton_exact_n": trial.newton_residual_n(noisy=False), "newton_noisy_n": trial.newton_residual_n()}
+
+
 def _blade_sprint(blade: SimBlade, base: TwinTrial, n_stances: int) -> tuple:
     """The SLIP sprint of ``blade`` on its base twin's legs and strategy (what
     :func:`rspopt.wholebody.pipeline.simulate_blade` simulates)."""
@@ -332,12 +344,13 @@ def _rms(a: np.ndarray, b: np.ndarray, part: slice = slice(None)) -> float:
     return float(np.sqrt(np.nanmean((a[part] - b[part]) ** 2)))
 
 
-def _noise_free_check(study: WholeBodyStudy, name: str, trial: TwinTrial, out: RunFolder,
-                      messages: list[str]) -> tuple[dict, bool]:
-    """The same pipeline on the twin's noise-free C3D (no filter: there is no noise to filter),
-    plates processed like the kinematics: every interior frame's floating-base residual below
-    1 % BW plus the plates' sampling bound. Returns the ``noise_free`` entry and whether it passed."""
-    exact_c3d = twin.write_twin_c3d(trial, out.path(f"twins/{name}_noise_free.c3d"), noisy=False)
+def _noise_free_check(name: str, trial: TwinTrial, path: Path) -> tuple[dict, bool, list[str]]:
+    """The same pipeline on the twin's noise-free C3D (written to ``path``; no filter: there is
+    no noise to filter), plates processed like the kinematics: every interior frame's
+    floating-base residual below 1 % BW plus the plates' sampling bound. Returns the
+    ``noise_free`` entry, whether it passed and what it has to say."""
+    messages: list[str] = []
+    exact_c3d = twin.write_twin_c3d(trial, path, noisy=False)
     ex = pipeline.analyse_trial(exact_c3d, trial.human, cutoff_hz=None, forms=(), plate_threshold_n=1e-6)
     r = ex.residual_pct_bw
     bound = pipeline.step_sampling_bound_pct_bw(trial, ex.t_s)
@@ -363,23 +376,27 @@ def _noise_free_check(study: WholeBodyStudy, name: str, trial: TwinTrial, out: R
         messages.append(f"twin {name}: noise-free floating-base residual above 1 % BW (+ the plates' sampling bound) on "
                         f"{len(bad)} frame(s), up to {float(np.max(r[bad])):.2f} % BW at t = "
                         + ", ".join(f"{ex.t_s[k]:.3f}" for k in bad[:6]) + " s")
-    return entry, check and ex.ik_success
+    return entry, check and ex.ik_success, messages
 
 
 def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: Progress,
-                messages: list[str], made: Callable[[], TwinTrial] | None = None,
-                ) -> tuple[TwinTrial, TrialAnalysis, np.ndarray, dict, bool]:
-    """One twin: made (or taken from ``made``, a :func:`make_twin` started ahead), written as
-    C3D, through layers A and C, checked against its truth.
+                messages: list, made: Callable[[], tuple[TwinTrial, dict]] | None = None,
+                pool: ProcessPoolExecutor | None = None,
+                ) -> tuple[TwinTrial, TrialAnalysis, np.ndarray, dict, bool, Callable[[], bool] | None]:
+    """One twin: made with its truth (or taken from ``made``, a :func:`_twin_and_truth` started
+    ahead), written as C3D, through layers A and C, checked against its truth.
 
     Returns the trial, its analysis, its known hip torque over prosthetic stance, its summary
-    entry and whether its solves and checks passed.
+    entry, whether its solves and checks passed, and, for a twin of a recording's own blade,
+    what finishes its noise-free check (run by the background worker ``pool``): it fills the
+    entry's ``noise_free``, puts its messages where the check stands in ``messages`` (a list
+    in that list, see :func:`_flat`) and says whether the check passed.
     """
     cfg = study.twins[i_trial]
     name = cfg.name
     progress.step(f"twin {name}: generating and writing C3D")
     try:
-        trial = made() if made is not None else twin.make_twin(cfg, subject=study.subject)
+        trial, known = made() if made is not None else _twin_and_truth(cfg, study.subject)
     except InputError as err:  # name the problem file's trial, not the settings object
         raise InputError(err.reason, file=study.source, field=f"twin.trials[{i_trial}].{err.field.rsplit('.', 1)[-1]}",
                          **({"value": err.value} if err.has_value else {})) from None
@@ -388,7 +405,7 @@ def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: P
     threshold = max(10.0 * cfg.noise.force_n, 1e-6)
     an = pipeline.analyse_trial(c3d, trial.human, cutoff_hz=study.cutoff_hz, features=study.features,
                                 forms=study.forms if name == study.map_recording else (), plate_threshold_n=threshold)
-    true_hip = pipeline.stance_profile(trial.true_inverse_dynamics().hip_torque("prosthetic")[:, 0], trial.stance_leg)
+    true_hip = known["true_hip"]
     recorded_hip = pipeline.stance_profile(an.hip_torque_n_m, an.stance_leg)
     truth = {"prosthetic": trial.biped.prosthetic, "intact": trial.biped.intact}
     ok = all(f.success for f in an.legs.values()) and an.ik_success
@@ -401,8 +418,8 @@ def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: P
     entry = {
         "c3d": c3d.name, "blade_K": trial.biped.prosthetic.K, "mean_speed_m_per_s": trial.mean_speed_m_per_s,
         "touchdown": cfg.touchdown, "apex_height_m": cfg.apex if cfg.touchdown == "regulated" else None,
-        "newton_residual_n": float(np.abs(trial.newton_residual_n(noisy=False)).max()),
-        "newton_residual_noisy_sd_n": trial.newton_residual_n().std(axis=0).tolist(),
+        "newton_residual_n": float(np.abs(known["newton_exact_n"]).max()),
+        "newton_residual_noisy_sd_n": known["newton_noisy_n"].std(axis=0).tolist(),
         "contact_slip_mm": trial.contact_slip_mm,
         "identified": {leg: {"L0": f.L0, "K": f.K, "D": f.D, "status": f.status} for leg, f in an.legs.items()},
         "K_relative_error": {leg: (an.legs[leg].K - truth[leg].K) / truth[leg].K for leg in an.legs},
@@ -416,17 +433,29 @@ def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: P
         "true_peak_hip_flexor_n_m": float(-np.nanmin(true_hip)),
         "recorded_hip_vs_truth_rms_n_m": _rms(recorded_hip, true_hip),
     }
+    check = None
     if cfg.blade_K_scale == 1.0:
         progress.step(f"twin {name}: noise-free pipeline (floating-base residual check)")
-        entry["noise_free"], passed = _noise_free_check(study, name, trial, out, messages)
-        ok &= passed
+        pending = _ahead(pool, _noise_free_check, name, trial, out.path(f"twins/{name}_noise_free.c3d"))
+        said: list[str] = []
+        messages.append(said)
+
+        def check() -> bool:
+            entry["noise_free"], passed, found = pending()
+            said.extend(found)
+            return passed
     out.write_npz(f"twins/{name}.npz", t_s=an.t_s, ik_rms_mm=an.ik_rms_mm, residual_pct_bw=an.residual_pct_bw,
                   hip_torque_n_m=an.hip_torque_n_m, bending_n_m=an.bending_n_m, stance_leg=an.stance_leg.astype(str),
                   com_m=trial.com_m)  # markers and plates are in the twin's C3D
     if trial.contact_slip_mm > 10:
         messages.append(f"twin {name}: the contact site misses the COP by up to "
                         f"{trial.contact_slip_mm:.0f} mm (the SLIP's steps are out of the pattern's reach)")
-    return trial, an, true_hip, entry, ok
+    return trial, an, true_hip, entry, ok, check
+
+
+def _flat(messages: list) -> list[str]:
+    """The run's messages in order, with each noise-free check's (a list) in its place."""
+    return [m for item in messages for m in (item if isinstance(item, list) else [item])]
 
 
 def _reconstruction(an: TrialAnalysis, out: RunFolder, messages: list[str]) -> tuple[dict, bool | None, bool]:
@@ -588,15 +617,18 @@ def _figures(out: RunFolder, an: TrialAnalysis, runs: list[BladeRun], human: Hum
 def run(study: WholeBodyStudy, out: RunFolder, *, progress: Progress = QUIET) -> WholeBodySummary:
     """Make the twins, run layers A and C, simulate the blades; write C3D files and figures."""
     t0 = time.perf_counter()
-    messages: list[str] = []
+    messages: list = []  # strings, and a list per noise-free check (see _flat)
     twins, analyses, true_hip, twin_entries, ok = {}, {}, {}, {}, True
     with _background() as pool:
-        made = [_ahead(pool, twin.make_twin, cfg, subject=study.subject) for cfg in study.twins]
-        sprints = {}
+        # The first twin is made here: the worker starts on the second, and nobody waits.
+        made = [None] + [_ahead(pool, _twin_and_truth, cfg, study.subject) for cfg in study.twins[1:]]
+        sprints, checks = {}, []
         for i_trial, cfg in enumerate(study.twins):
-            trial, an, hip, entry, passed = _twin_trial(study, i_trial, out, progress, messages, made[i_trial])
+            trial, an, hip, entry, passed, check = _twin_trial(study, i_trial, out, progress, messages, made[i_trial],
+                                                               pool)
             twins[cfg.name], analyses[cfg.name], true_hip[cfg.name], twin_entries[cfg.name] = trial, an, hip, entry
             ok &= passed
+            checks += [check] if check is not None else []
             # The blades on this twin's legs: their SLIP sprints are made ahead too.
             for blade in study.blades:
                 if (blade.base or study.map_recording) == cfg.name:
@@ -623,8 +655,11 @@ def run(study: WholeBodyStudy, out: RunFolder, *, progress: Progress = QUIET) ->
         _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm, references)
         for gif in gifs:
             gif()
+        for check in checks:
+            ok &= check()
     return WholeBodySummary(
-        kind=study.kind, name=study.name, description=study.description, messages=tuple(messages), success=bool(ok),
+        kind=study.kind, name=study.name, description=study.description, messages=tuple(_flat(messages)),
+        success=bool(ok),
         twins=twin_entries, reconstruction=reconstruction, maps=map_entries, blades=blade_entries,
         paper_reconstruction_mm=PAPER_RECONSTRUCTION_MM, quadratic_no_worse=no_worse,
         elapsed_s=time.perf_counter() - t0)
