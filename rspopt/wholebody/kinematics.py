@@ -907,7 +907,7 @@ class BodyTrajectory:
     Attributes
     ----------
     marker_positions_m:
-        ``(n, n_markers, 3)`` in marker-set order.
+        ``(n, n_markers, 3)`` in marker-set order (``None`` when not asked for).
     marker_names:
         The marker labels.
     com_m, com_velocity_m_per_s, com_acceleration_m_per_s2:
@@ -922,7 +922,7 @@ class BodyTrajectory:
         Total mass.
     """
 
-    marker_positions_m: np.ndarray
+    marker_positions_m: np.ndarray | None
     marker_names: tuple[str, ...]
     com_m: np.ndarray
     com_velocity_m_per_s: np.ndarray
@@ -932,7 +932,8 @@ class BodyTrajectory:
     mass_kg: float
 
 
-def body_trajectory(human: HumanModel, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> BodyTrajectory:
+def body_trajectory(human: HumanModel, q: np.ndarray, v: np.ndarray, a: np.ndarray, *,
+                    markers: bool = True) -> BodyTrajectory:
     """Markers, COM kinematics and centroidal momentum along a motion ``(q, v, a)``.
 
     Parameters
@@ -941,15 +942,18 @@ def body_trajectory(human: HumanModel, q: np.ndarray, v: np.ndarray, a: np.ndarr
         The model.
     q, v, a:
         ``(n, nq)``, ``(n, nv)``, ``(n, nv)`` (e.g. a :class:`Motion`'s fields).
+    markers:
+        Whether to compute the marker positions (a third of the time, and not needed for the
+        COM alone).
     """
     model = human.model
     q, v, a = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, v, a))
     if q.shape[1] != model.nq or v.shape[1] != model.nv or a.shape[1] != model.nv or not len(q) == len(v) == len(a):
         raise InputError(f"q, v, a must be (n, {model.nq}), (n, {model.nv}), (n, {model.nv})", field="motion")
     data = model.createData()
-    kin = MarkerKinematics(human)
+    kin = MarkerKinematics(human) if markers else None
     n = len(q)
-    markers = np.empty((n, len(human.markers), 3))
+    positions = np.empty((n, len(human.markers), 3)) if markers else None
     com, vcom, acom = (np.empty((n, 3)) for _ in range(3))
     h, dh = np.empty((n, 6)), np.empty((n, 6))
     for k in range(n):
@@ -958,8 +962,9 @@ def body_trajectory(human: HumanModel, q: np.ndarray, v: np.ndarray, a: np.ndarr
         pin.computeCentroidalMomentumTimeVariation(model, data, q[k], v[k], a[k])
         h[k] = data.hg.vector
         dh[k] = data.dhg.vector
-        markers[k] = kin.positions(q[k])
-    return BodyTrajectory(markers, human.markers.names, com, vcom, acom, h, dh, human.total_mass_kg)
+        if positions is not None:
+            positions[k] = kin.positions(q[k])
+    return BodyTrajectory(positions, human.markers.names, com, vcom, acom, h, dh, human.total_mass_kg)
 
 
 def synthetic_motion(

@@ -233,7 +233,7 @@ def analyse_trial(
     ik = solve_ik(human, pos, settings=IKSettings())
     dt = 1.0 / markers.rate_hz
     motion = differentiate_motion(human, ik.q, dt, cutoff_hz=cutoff_hz, t0_s=markers.start_s)
-    bt = body_trajectory(human, motion.q, motion.v, motion.a)
+    bt = body_trajectory(human, motion.q, motion.v, motion.a, markers=False)
     # Layer A: COM from the force; its initial position and velocity are the least-squares fit of
     # the integrated COM to the IK model's COM over all frames (one frame's filtered velocity
     # biased K by -30 % through the drift it starts).
@@ -572,7 +572,7 @@ def simulate_blade(
     motion = differentiate_motion(human, ik.q, 1.0 / rate_hz, cutoff_hz=cutoff_hz, t0_s=float(inputs.t_s[0]))
     k = inputs.frame
     dt = 1.0 / rate_hz
-    bt = body_trajectory(human, motion.q, motion.v, motion.a)
+    bt = body_trajectory(human, motion.q, motion.v, motion.a, markers=False)
     com_error_mm = 1e3 * np.linalg.norm(bt.com_m - com[k], axis=1)
     # The SLIP's contact force goes through the same processing as a lab's plates
     # (plate_wrenches: integrated twice at 2 kHz, sampled at the frames, filtered and

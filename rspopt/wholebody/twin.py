@@ -396,7 +396,7 @@ class TwinTrial:
         The COM acceleration is recomputed from the motion with Pinocchio
         (:func:`rspopt.wholebody.kinematics.body_trajectory`), independently of the SLIP.
         """
-        bt = body_trajectory(self.human, self.motion.q, self.motion.v, self.motion.a)
+        bt = body_trajectory(self.human, self.motion.q, self.motion.v, self.motion.a, markers=False)
         f = (self.plate_force_n if noisy else self.plate_force_true_n).sum(axis=1)[self.frame_samples()]
         return f - bt.mass_kg * (bt.com_acceleration_m_per_s2 + np.array([0.0, GRAVITY_M_PER_S2, 0.0]))
 
