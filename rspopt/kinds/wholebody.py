@@ -513,11 +513,39 @@ def _maps(study: WholeBodyStudy, twins: Mapping[str, TwinTrial], analyses: Mappi
     return maps, entries, ok
 
 
+def _worn_by(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial]) -> list[str]:
+    """The twins of the blade's base recording that wore this very blade (same K and D)."""
+    rec = blade.base or study.map_recording
+    return [n for n, tr in twins.items() if tr.settings.recording == rec
+            and abs(tr.biped.prosthetic.K - blade.K) <= 1e-9 * blade.K
+            and abs(tr.biped.prosthetic.D - blade.D) <= 1e-9 * max(blade.D, 1.0)]
+
+
+def _perfect_run(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial], maps: Mapping[str, tuple],
+                 sprint: Callable[[], tuple], pool: ProcessPoolExecutor | None) -> Callable[[], BladeRun] | None:
+    """For a blade that a twin wore, the same pipeline on that twin's true markers (what a
+    perfect reconstruction gives through the same IK, filter and ID: it splits the error into
+    filter and map), started in the background worker; ``None`` for other blades."""
+    same = _worn_by(study, blade, twins)
+    if not same:
+        return None
+    rec = blade.base or study.map_recording
+    base, (fit, inputs, markers) = twins[rec], maps[rec]
+    try:
+        steps = sprint()
+    except InputError:
+        steps = None  # simulate_blade raises it again, naming the blade
+    return _ahead(pool, pipeline.simulate_blade, blade, base.biped, base.human, fit, inputs, markers,
+                  settings=base.settings, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz,
+                  blend_frames=study.blend_frames, markers_m=twins[same[0]].markers_true_m, sprint=steps)
+
+
 def _blade(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial], maps: Mapping[str, tuple],
            true_hip: Mapping[str, np.ndarray], form: str, out: RunFolder, progress: Progress,
-           messages: list[str], sprint: Callable[[], tuple],
+           messages: list[str], sprint: Callable[[], tuple], perfect: Callable[[], BladeRun] | None,
            pool: ProcessPoolExecutor | None) -> tuple[BladeRun, dict, np.ndarray | None, bool, Callable[[], Any]]:
-    """One blade simulated on its base twin's legs (``sprint``: its SLIP sprint, started ahead),
+    """One blade simulated on its base twin's legs (``sprint``: its SLIP sprint, started ahead;
+    ``perfect``: its run on the true markers of the twin that wore it, :func:`_perfect_run`),
     reconstructed through its map, IK and ID.
 
     Returns the run, its summary entry, the known hip torque of the twin that wore the blade
@@ -561,19 +589,12 @@ def _blade(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial
         "ik_failed_frames": run.ik_failed_frames,
         "step_lengths_m": list(run.step_lengths_m), "stance_frames_left_out": left_out}
     # The blade a twin wore: that twin's known hip torque is the reference.
-    same = [n for n, tr in twins.items() if tr.settings.recording == rec
-            and abs(tr.biped.prosthetic.K - blade.K) <= 1e-9 * blade.K
-            and abs(tr.biped.prosthetic.D - blade.D) <= 1e-9 * max(blade.D, 1.0)]
+    same = _worn_by(study, blade, twins)
     ref = None
-    if same:
+    if same and perfect is not None:
         ref = true_hip[same[0]]
-        # The same pipeline on the twin's true markers: what a perfect reconstruction gives
-        # through the same IK, filter and ID (splits the error into filter and map).
-        perfect = pipeline.simulate_blade(blade, base.biped, base.human, fit, inputs, markers, settings=base.settings,
-                                          n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz,
-                                          blend_frames=study.blend_frames, markers_m=twins[same[0]].markers_true_m,
-                                          sprint=steps)
-        hip_perfect = pipeline.stance_profile(perfect.hip_torque_n_m, perfect.stance_leg)
+        exact = perfect()
+        hip_perfect = pipeline.stance_profile(exact.hip_torque_n_m, exact.stance_leg)
         entry["hip_vs_twin_n_m"] = {
             "twin": same[0], "twin_peak_extensor": float(np.nanmax(ref)), "twin_peak_flexor": float(-np.nanmin(ref)),
             "rms_difference": _rms(hip, ref), "rms_difference_10_90pct": _rms(hip, ref, _MID_STANCE),
@@ -640,9 +661,10 @@ def run(study: WholeBodyStudy, out: RunFolder, *, progress: Progress = QUIET) ->
         maps, map_entries, passed = _maps(study, twins, analyses, form, progress, messages)
         ok &= passed
         runs, blade_entries, references, gifs = [], {}, {}, []
+        perfect = {b.name: _perfect_run(study, b, twins, maps, sprints[b.name], pool) for b in study.blades}
         for blade in study.blades:
             run_, entry, ref, passed, gif = _blade(study, blade, twins, maps, true_hip, form, out, progress, messages,
-                                                   sprints[blade.name], pool)
+                                                   sprints[blade.name], perfect[blade.name], pool)
             runs.append(run_)
             blade_entries[blade.name] = entry
             gifs.append(gif)
