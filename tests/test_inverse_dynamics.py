@@ -185,3 +185,42 @@ def test_slip_force_becomes_a_push_along_the_leg(amputee):
         np.testing.assert_allclose(w.force_n[k], -force[k] * direction, atol=1e-9)  # pushes the COM away
     assert w.point_m[0, 2] == pytest.approx(-amputee.bone("r_residual_thigh").origin_m[1])
     assert w.point_m[0, 2] > 0  # the right leg is on lab +z
+
+
+def test_contact_pick_over_all_frames_is_the_scalar_loops_on_recorded_frames():
+    # Oracle: the per-frame scalar loop over the contact lines, at every loaded frame of the
+    # shipped Xtreme twin's plates (through IK of its recorded markers), including the frames
+    # where two lines are near-tied and the loop decides.
+    from pathlib import Path
+
+    from rspopt.identification.measured import read_c3d
+    from rspopt.wholebody.inverse_dynamics import _ContactLines, _body_joint, _nearest_body
+    from rspopt.wholebody.twin import twin_human
+
+    path = Path(__file__).resolve().parents[1] / "results" / "wholebody_sprinter" / "twin_xtreme.c3d"
+    human = twin_human("xtreme")
+    trial = read_c3d(path)
+    markers, forces = trial.require_markers(), trial.require_forces()
+    frames = slice(None)
+    ik = solve_ik(human, markers.positions_m[frames, human.markers.order_of(markers.labels)])
+    at = np.round((markers.time_s[frames] - forces.start_s) * forces.rate_hz).astype(int)
+    bodies = contact_bodies(human, "prosthetic") + contact_bodies(human, "intact")
+    lines = [(_body_joint(human, b), np.array(human.contact_lines[b][0]), np.array(human.contact_lines[b][1]))
+             for b in bodies]
+    contact = _ContactLines(lines)
+    model, data = human.model, human.model.createData()
+    placements = np.empty((len(ik.q), len(lines), 4, 4))
+    for k, q in enumerate(ik.q):
+        pin.forwardKinematics(model, data, q)
+        placements[k] = [data.oMi[j].homogeneous for j in contact.joints]
+    checked = 0
+    for plate in range(forces.force_n.shape[1]):
+        loaded = np.linalg.norm(forces.force_n[at, plate], axis=1) > 50.0
+        points = np.nan_to_num(forces.cop_m[at, plate])
+        picks, ties = contact.nearest(placements[loaded], points[loaded])
+        for i, k in enumerate(np.flatnonzero(loaded)):
+            pin.forwardKinematics(model, data, ik.q[k])
+            scalar = _nearest_body(data, lines, points[k])
+            assert (picks[i] if picks[i] >= 0 else _nearest_body(data, lines, points[k], ties[i] or None)) == scalar
+            checked += 1
+    assert checked >= 100  # every stance frame of the seven plates
