@@ -478,7 +478,8 @@ def _matrix_quaternion(m: np.ndarray) -> np.ndarray:
 def _integrate(kind: np.ndarray, idx_q: np.ndarray, idx_v: np.ndarray, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """``pin.integrate`` for a free-flyer root and revolute joints: ``M0 exp6(dq)`` on the root
     (its quaternion kept in the previous one's hemisphere, then normalised to first order),
-    plain sums on the angles."""
+    plain sums on the angles. Written with scalars and loops: array expressions took seconds
+    to compile."""
     out = q.copy()
     for j in range(1, len(kind)):
         if kind[j] != 0:
@@ -486,26 +487,35 @@ def _integrate(kind: np.ndarray, idx_q: np.ndarray, idx_v: np.ndarray, q: np.nda
             continue
         iq, iv = idx_q[j], idx_v[j]
         r0 = _quaternion_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6])
-        lin, ang = dq[iv:iv + 3], dq[iv + 3:iv + 6]
-        t2 = ang[0] * ang[0] + ang[1] * ang[1] + ang[2] * ang[2]
+        wx_, wy_, wz_ = dq[iv + 3], dq[iv + 4], dq[iv + 5]
+        t2 = wx_ * wx_ + wy_ * wy_ + wz_ * wz_
         t = np.sqrt(t2)
         # exp6: R = I + a [w] + b [w]^2, translation V lin with V = I + b [w] + c [w]^2
         if t < 1e-4:  # Taylor series (the closed forms lose digits)
             a, b, c = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
         else:
             a, b, c = np.sin(t) / t, (1.0 - np.cos(t)) / t2, (t - np.sin(t)) / (t2 * t)
-        wx = np.array([[0.0, -ang[2], ang[1]], [ang[2], 0.0, -ang[0]], [-ang[1], ang[0], 0.0]])
+        wx = np.zeros((3, 3))
+        wx[0, 1], wx[0, 2], wx[1, 0], wx[1, 2], wx[2, 0], wx[2, 1] = -wz_, wy_, wz_, -wx_, -wy_, wx_
         wx2 = _mm3(wx, wx)
-        rexp = np.eye(3) + a * wx + b * wx2
-        pexp = _mv3(np.eye(3) + b * wx + c * wx2, lin)
+        rexp = np.empty((3, 3))
+        pexp = np.zeros(3)
+        for r in range(3):
+            for s in range(3):
+                e = 1.0 if r == s else 0.0
+                rexp[r, s] = e + a * wx[r, s] + b * wx2[r, s]
+                pexp[r] += (e + b * wx[r, s] + c * wx2[r, s]) * dq[iv + s]
         r1 = _mm3(r0, rexp)
-        p1 = q[iq:iq + 3] + _mv3(r0, pexp)
+        p1 = _mv3(r0, pexp)
         quat = _matrix_quaternion(r1)
         if quat[0] * q[iq + 3] + quat[1] * q[iq + 4] + quat[2] * q[iq + 5] + quat[3] * q[iq + 6] < 0.0:
-            quat = -quat
-        quat *= (3.0 - np.sum(quat * quat)) / 2.0
-        out[iq:iq + 3] = p1
-        out[iq + 3:iq + 7] = quat
+            for r in range(4):
+                quat[r] = -quat[r]
+        scale = (3.0 - (quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3])) / 2.0
+        for r in range(3):
+            out[iq + r] = q[iq + r] + p1[r]
+        for r in range(4):
+            out[iq + 3 + r] = quat[r] * scale
     return out
 
 
@@ -514,12 +524,13 @@ def _forward(kind: np.ndarray, parent: np.ndarray, idx_q: np.ndarray, rot: np.nd
              q: np.ndarray, o_rot: np.ndarray, o_pos: np.ndarray) -> None:
     """Every joint's world rotation ``o_rot (n_joints, 3, 3)`` and origin ``o_pos (n_joints, 3)``
     at ``q``, written in place (no temporaries: at this size allocation is most of the cost)."""
-    o_rot[0] = 0.0
-    o_pos[0] = 0.0
+    for a in range(3):
+        o_pos[0, a] = 0.0
+        for b in range(3):
+            o_rot[0, a, b] = 0.0
     for i in range(3):
         o_rot[0, i, i] = 1.0
     placed = np.empty((3, 3))
-    local = np.empty((3, 3))
     for j in range(1, len(kind)):
         p = parent[j]
         for a in range(3):
@@ -528,7 +539,7 @@ def _forward(kind: np.ndarray, parent: np.ndarray, idx_q: np.ndarray, rot: np.nd
                 placed[a, b] = o_rot[p, a, 0] * rot[j, 0, b] + o_rot[p, a, 1] * rot[j, 1, b] + o_rot[p, a, 2] * rot[j, 2, b]
         i = idx_q[j]
         if kind[j] == 0:
-            local[:] = _quaternion_matrix(q[i + 3], q[i + 4], q[i + 5], q[i + 6])
+            local = _quaternion_matrix(q[i + 3], q[i + 4], q[i + 5], q[i + 6])
             for a in range(3):
                 o_pos[j, a] += placed[a, 0] * q[i] + placed[a, 1] * q[i + 1] + placed[a, 2] * q[i + 2]
             for a in range(3):
