@@ -17,9 +17,15 @@ and :func:`wholebody_sections`), so Pinocchio and the science are deferred
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
 import time
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -271,17 +277,80 @@ class WholeBodySummary(Summary):
 # --------------------------------------------------------------------------------------------
 
 
+def _ignore_sigint() -> None:
+    """A background worker leaves SIGINT to the run (``errors.catch_interrupts`` in the parent)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextmanager
+def _background() -> Iterator[ProcessPoolExecutor | None]:
+    """One worker process beside the run when the machine has a second core (else ``None``).
+
+    The twins (SLIP sprint, whole-body motion, plates, and their known hip torque and Newton
+    residual), the blades' SLIP sprints and the GIFs need nothing the run computes later, so
+    the worker makes them ahead while this process analyses the twins,
+    fits the maps and runs IK and ID (forked: it starts with every module already imported).
+    Their time is not in this process's accounting ledger.
+    """
+    if (os.cpu_count() or 1) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        yield None
+        return
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
+                               initializer=_ignore_sigint)
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _ahead(pool: ProcessPoolExecutor | None, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Callable[[], Any]:
+    """``fn(*args, **kwargs)`` started in the background worker; returns what gives its result.
+
+    Without a worker, or when the worker's call failed, the call runs here instead: a failure
+    is then raised as it would be without a worker (an ``InputError`` naming its field, which a
+    result from another process would not carry).
+    """
+    future = pool.submit(fn, *args, **kwargs) if pool is not None else None
+
+    def result() -> Any:
+        if future is not None:
+            try:
+                return future.result()
+            except Exception:  # run it here: the same function, so the same result or the same error
+                pass
+        return fn(*args, **kwargs)
+
+    return result
+
+
+def _twin_and_truth(cfg: TwinSettings, subject: Any) -> tuple[TwinTrial, dict]:
+    """A twin and what is known of it without any analysis: its true hip torque over prosthetic
+    stance (its true motion and forces, no filter) and the Newton residual of its plates,
+    noise-free and recorded (:meth:`rspopt.wholebody.twin.TwinTrial.newton_residual_n`)."""
+    trial = twin.make_twin(cfg, subject=subject)
+    hip = trial.true_inverse_dynamics().hip_torque("prosthetic")[:, 0]
+    return trial, {"true_hip": pipeline.stance_profile(hip, trial.stance_leg),
+                   "newton_exact_n": trial.newton_residual_n(noisy=False), "newton_noisy_n": trial.newton_residual_n()}
+
+
+def _blade_sprint(blade: SimBlade, base: TwinTrial, n_stances: int) -> tuple:
+    """The SLIP sprint of ``blade`` on its base twin's legs and strategy (what
+    :func:`rspopt.wholebody.pipeline.simulate_blade` simulates)."""
+    return twin.slip_sprint(base.biped.with_blade(K=blade.K, D=blade.D), base.settings, n_stances)
+
+
 def _rms(a: np.ndarray, b: np.ndarray, part: slice = slice(None)) -> float:
     """RMS of ``a - b`` over ``part`` (NaN skipped; NaN when nothing is left)."""
     return float(np.sqrt(np.nanmean((a[part] - b[part]) ** 2)))
 
 
-def _noise_free_check(study: WholeBodyStudy, name: str, trial: TwinTrial, out: RunFolder,
-                      messages: list[str]) -> tuple[dict, bool]:
-    """The same pipeline on the twin's noise-free C3D (no filter: there is no noise to filter),
-    plates processed like the kinematics: every interior frame's floating-base residual below
-    1 % BW plus the plates' sampling bound. Returns the ``noise_free`` entry and whether it passed."""
-    exact_c3d = twin.write_twin_c3d(trial, out.path(f"twins/{name}_noise_free.c3d"), noisy=False)
+def _noise_free_check(name: str, trial: TwinTrial, path: Path) -> tuple[dict, bool, list[str]]:
+    """The same pipeline on the twin's noise-free C3D (written to ``path``; no filter: there is
+    no noise to filter), plates processed like the kinematics: every interior frame's
+    floating-base residual below 1 % BW plus the plates' sampling bound. Returns the
+    ``noise_free`` entry, whether it passed and what it has to say."""
+    messages: list[str] = []
+    exact_c3d = twin.write_twin_c3d(trial, path, noisy=False)
     ex = pipeline.analyse_trial(exact_c3d, trial.human, cutoff_hz=None, forms=(), plate_threshold_n=1e-6)
     r = ex.residual_pct_bw
     bound = pipeline.step_sampling_bound_pct_bw(trial, ex.t_s)
@@ -307,21 +376,27 @@ def _noise_free_check(study: WholeBodyStudy, name: str, trial: TwinTrial, out: R
         messages.append(f"twin {name}: noise-free floating-base residual above 1 % BW (+ the plates' sampling bound) on "
                         f"{len(bad)} frame(s), up to {float(np.max(r[bad])):.2f} % BW at t = "
                         + ", ".join(f"{ex.t_s[k]:.3f}" for k in bad[:6]) + " s")
-    return entry, check and ex.ik_success
+    return entry, check and ex.ik_success, messages
 
 
 def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: Progress,
-                messages: list[str]) -> tuple[TwinTrial, TrialAnalysis, np.ndarray, dict, bool]:
-    """One twin: made, written as C3D, through layers A and C, checked against its truth.
+                messages: list, made: Callable[[], tuple[TwinTrial, dict]] | None = None,
+                pool: ProcessPoolExecutor | None = None,
+                ) -> tuple[TwinTrial, TrialAnalysis, np.ndarray, dict, bool, Callable[[], bool] | None]:
+    """One twin: made with its truth (or taken from ``made``, a :func:`_twin_and_truth` started
+    ahead), written as C3D, through layers A and C, checked against its truth.
 
     Returns the trial, its analysis, its known hip torque over prosthetic stance, its summary
-    entry and whether its solves and checks passed.
+    entry, whether its solves and checks passed, and, for a twin of a recording's own blade,
+    what finishes its noise-free check (run by the background worker ``pool``): it fills the
+    entry's ``noise_free``, puts its messages where the check stands in ``messages`` (a list
+    in that list, see :func:`_flat`) and says whether the check passed.
     """
     cfg = study.twins[i_trial]
     name = cfg.name
     progress.step(f"twin {name}: generating and writing C3D")
     try:
-        trial = twin.make_twin(cfg, subject=study.subject)
+        trial, known = made() if made is not None else _twin_and_truth(cfg, study.subject)
     except InputError as err:  # name the problem file's trial, not the settings object
         raise InputError(err.reason, file=study.source, field=f"twin.trials[{i_trial}].{err.field.rsplit('.', 1)[-1]}",
                          **({"value": err.value} if err.has_value else {})) from None
@@ -330,7 +405,7 @@ def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: P
     threshold = max(10.0 * cfg.noise.force_n, 1e-6)
     an = pipeline.analyse_trial(c3d, trial.human, cutoff_hz=study.cutoff_hz, features=study.features,
                                 forms=study.forms if name == study.map_recording else (), plate_threshold_n=threshold)
-    true_hip = pipeline.stance_profile(trial.true_inverse_dynamics().hip_torque("prosthetic")[:, 0], trial.stance_leg)
+    true_hip = known["true_hip"]
     recorded_hip = pipeline.stance_profile(an.hip_torque_n_m, an.stance_leg)
     truth = {"prosthetic": trial.biped.prosthetic, "intact": trial.biped.intact}
     ok = all(f.success for f in an.legs.values()) and an.ik_success
@@ -343,8 +418,8 @@ def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: P
     entry = {
         "c3d": c3d.name, "blade_K": trial.biped.prosthetic.K, "mean_speed_m_per_s": trial.mean_speed_m_per_s,
         "touchdown": cfg.touchdown, "apex_height_m": cfg.apex if cfg.touchdown == "regulated" else None,
-        "newton_residual_n": float(np.abs(trial.newton_residual_n(noisy=False)).max()),
-        "newton_residual_noisy_sd_n": trial.newton_residual_n().std(axis=0).tolist(),
+        "newton_residual_n": float(np.abs(known["newton_exact_n"]).max()),
+        "newton_residual_noisy_sd_n": known["newton_noisy_n"].std(axis=0).tolist(),
         "contact_slip_mm": trial.contact_slip_mm,
         "identified": {leg: {"L0": f.L0, "K": f.K, "D": f.D, "status": f.status} for leg, f in an.legs.items()},
         "K_relative_error": {leg: (an.legs[leg].K - truth[leg].K) / truth[leg].K for leg in an.legs},
@@ -358,17 +433,29 @@ def _twin_trial(study: WholeBodyStudy, i_trial: int, out: RunFolder, progress: P
         "true_peak_hip_flexor_n_m": float(-np.nanmin(true_hip)),
         "recorded_hip_vs_truth_rms_n_m": _rms(recorded_hip, true_hip),
     }
+    check = None
     if cfg.blade_K_scale == 1.0:
         progress.step(f"twin {name}: noise-free pipeline (floating-base residual check)")
-        entry["noise_free"], passed = _noise_free_check(study, name, trial, out, messages)
-        ok &= passed
+        pending = _ahead(pool, _noise_free_check, name, trial, out.path(f"twins/{name}_noise_free.c3d"))
+        said: list[str] = []
+        messages.append(said)
+
+        def check() -> bool:
+            entry["noise_free"], passed, found = pending()
+            said.extend(found)
+            return passed
     out.write_npz(f"twins/{name}.npz", t_s=an.t_s, ik_rms_mm=an.ik_rms_mm, residual_pct_bw=an.residual_pct_bw,
                   hip_torque_n_m=an.hip_torque_n_m, bending_n_m=an.bending_n_m, stance_leg=an.stance_leg.astype(str),
                   com_m=trial.com_m)  # markers and plates are in the twin's C3D
     if trial.contact_slip_mm > 10:
         messages.append(f"twin {name}: the contact site misses the COP by up to "
                         f"{trial.contact_slip_mm:.0f} mm (the SLIP's steps are out of the pattern's reach)")
-    return trial, an, true_hip, entry, ok
+    return trial, an, true_hip, entry, ok, check
+
+
+def _flat(messages: list) -> list[str]:
+    """The run's messages in order, with each noise-free check's (a list) in its place."""
+    return [m for item in messages for m in (item if isinstance(item, list) else [item])]
 
 
 def _reconstruction(an: TrialAnalysis, out: RunFolder, messages: list[str]) -> tuple[dict, bool | None, bool]:
@@ -426,20 +513,56 @@ def _maps(study: WholeBodyStudy, twins: Mapping[str, TwinTrial], analyses: Mappi
     return maps, entries, ok
 
 
+def _worn_by(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial]) -> list[str]:
+    """The twins of the blade's base recording that wore this very blade (same K and D)."""
+    rec = blade.base or study.map_recording
+    return [n for n, tr in twins.items() if tr.settings.recording == rec
+            and abs(tr.biped.prosthetic.K - blade.K) <= 1e-9 * blade.K
+            and abs(tr.biped.prosthetic.D - blade.D) <= 1e-9 * max(blade.D, 1.0)]
+
+
+def _perfect_run(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial], maps: Mapping[str, tuple],
+                 sprint: Callable[[], tuple], pool: ProcessPoolExecutor | None) -> Callable[[], BladeRun] | None:
+    """For a blade that a twin wore, the same pipeline on that twin's true markers (what a
+    perfect reconstruction gives through the same IK, filter and ID: it splits the error into
+    filter and map), started in the background worker; ``None`` for other blades."""
+    same = _worn_by(study, blade, twins)
+    if not same:
+        return None
+    rec = blade.base or study.map_recording
+    base, (fit, inputs, markers) = twins[rec], maps[rec]
+    try:
+        steps = sprint()
+    except InputError:
+        steps = None  # simulate_blade raises it again, naming the blade
+    return _ahead(pool, pipeline.simulate_blade, blade, base.biped, base.human, fit, inputs, markers,
+                  settings=base.settings, n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz,
+                  blend_frames=study.blend_frames, markers_m=twins[same[0]].markers_true_m, sprint=steps)
+
+
 def _blade(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial], maps: Mapping[str, tuple],
            true_hip: Mapping[str, np.ndarray], form: str, out: RunFolder, progress: Progress,
-           messages: list[str]) -> tuple[BladeRun, dict, np.ndarray | None, bool]:
-    """One blade simulated on its base twin's legs, reconstructed through its map, IK and ID.
+           messages: list[str], sprint: Callable[[], tuple], perfect: Callable[[], BladeRun] | None,
+           pool: ProcessPoolExecutor | None) -> tuple[BladeRun, dict, np.ndarray | None, bool, Callable[[], Any]]:
+    """One blade simulated on its base twin's legs (``sprint``: its SLIP sprint, started ahead;
+    ``perfect``: its run on the true markers of the twin that wore it, :func:`_perfect_run`),
+    reconstructed through its map, IK and ID.
 
     Returns the run, its summary entry, the known hip torque of the twin that wore the blade
-    (``None`` when no twin did) and whether IK converged with no frame left out.
+    (``None`` when no twin did), whether IK converged with no frame left out, and what waits
+    for its GIF (drawn by the background worker ``pool``).
     """
     rec = blade.base or study.map_recording
     base = twins[rec]
     fit, inputs, markers = maps[rec]
     progress.step(f"blade {blade.name}: SLIP on the {rec} twin's legs, reconstruction ({form}), IK, ID")
+    try:
+        steps = sprint()
+    except InputError:
+        steps = None  # simulate_blade raises it again, naming the blade
     run = pipeline.simulate_blade(blade, base.biped, base.human, fit, inputs, markers, settings=base.settings,
-                                  n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz, blend_frames=study.blend_frames)
+                                  n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz, blend_frames=study.blend_frames,
+                                  sprint=steps)
     # Frames whose reconstructed markers no rigid body fits are not a motion: left out.
     good = run.ik_rms_mm <= study.max_ik_rms_mm
     hip = pipeline.stance_profile(np.where(good, run.hip_torque_n_m, np.nan), run.stance_leg)
@@ -466,18 +589,12 @@ def _blade(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial
         "ik_failed_frames": run.ik_failed_frames,
         "step_lengths_m": list(run.step_lengths_m), "stance_frames_left_out": left_out}
     # The blade a twin wore: that twin's known hip torque is the reference.
-    same = [n for n, tr in twins.items() if tr.settings.recording == rec
-            and abs(tr.biped.prosthetic.K - blade.K) <= 1e-9 * blade.K
-            and abs(tr.biped.prosthetic.D - blade.D) <= 1e-9 * max(blade.D, 1.0)]
+    same = _worn_by(study, blade, twins)
     ref = None
-    if same:
+    if same and perfect is not None:
         ref = true_hip[same[0]]
-        # The same pipeline on the twin's true markers: what a perfect reconstruction gives
-        # through the same IK, filter and ID (splits the error into filter and map).
-        perfect = pipeline.simulate_blade(blade, base.biped, base.human, fit, inputs, markers, settings=base.settings,
-                                          n_stances=study.sim_stances, cutoff_hz=study.cutoff_hz,
-                                          blend_frames=study.blend_frames, markers_m=twins[same[0]].markers_true_m)
-        hip_perfect = pipeline.stance_profile(perfect.hip_torque_n_m, perfect.stance_leg)
+        exact = perfect()
+        hip_perfect = pipeline.stance_profile(exact.hip_torque_n_m, exact.stance_leg)
         entry["hip_vs_twin_n_m"] = {
             "twin": same[0], "twin_peak_extensor": float(np.nanmax(ref)), "twin_peak_flexor": float(-np.nanmin(ref)),
             "rms_difference": _rms(hip, ref), "rms_difference_10_90pct": _rms(hip, ref, _MID_STANCE),
@@ -488,10 +605,10 @@ def _blade(study: WholeBodyStudy, blade: SimBlade, twins: Mapping[str, TwinTrial
                   bending_n_m=run.bending_n_m, residual_pct_bw=run.residual_pct_bw, ik_rms_mm=run.ik_rms_mm,
                   stance_leg=run.stance_leg.astype(str), q=run.q)
     # The whole-body sprint of this blade as a stick figure (the model's own skeleton).
-    plots.animate_model(base.human.model, run.q, out.path(f"exports/{blade.name}_wholebody.gif"),
-                        rate_hz=1.0 / float(np.median(np.diff(run.t_s))), duration_s=1.5,
-                        title=f"{blade.label}: whole body reconstructed from the SLIP")
-    return run, entry, ref, run.ik_success and left_out == 0.0
+    gif = _ahead(pool, plots.animate_model, base.human.model, run.q, out.path(f"exports/{blade.name}_wholebody.gif"),
+                 rate_hz=1.0 / float(np.median(np.diff(run.t_s))), duration_s=1.5,
+                 title=f"{blade.label}: whole body reconstructed from the SLIP")
+    return run, entry, ref, run.ik_success and left_out == 0.0, gif
 
 
 def _figures(out: RunFolder, an: TrialAnalysis, runs: list[BladeRun], human: HumanModel, max_rms_mm: float,
@@ -521,32 +638,50 @@ def _figures(out: RunFolder, an: TrialAnalysis, runs: list[BladeRun], human: Hum
 def run(study: WholeBodyStudy, out: RunFolder, *, progress: Progress = QUIET) -> WholeBodySummary:
     """Make the twins, run layers A and C, simulate the blades; write C3D files and figures."""
     t0 = time.perf_counter()
-    messages: list[str] = []
+    messages: list = []  # strings, and a list per noise-free check (see _flat)
     twins, analyses, true_hip, twin_entries, ok = {}, {}, {}, {}, True
-    for i_trial, cfg in enumerate(study.twins):
-        trial, an, hip, entry, passed = _twin_trial(study, i_trial, out, progress, messages)
-        twins[cfg.name], analyses[cfg.name], true_hip[cfg.name], twin_entries[cfg.name] = trial, an, hip, entry
+    with _background() as pool:
+        # The first twin is made here: the worker starts on the second, and nobody waits.
+        made = [None] + [_ahead(pool, _twin_and_truth, cfg, study.subject) for cfg in study.twins[1:]]
+        sprints, checks = {}, []
+        for i_trial, cfg in enumerate(study.twins):
+            trial, an, hip, entry, passed, check = _twin_trial(study, i_trial, out, progress, messages, made[i_trial],
+                                                               pool)
+            twins[cfg.name], analyses[cfg.name], true_hip[cfg.name], twin_entries[cfg.name] = trial, an, hip, entry
+            ok &= passed
+            checks += [check] if check is not None else []
+            # The blades on this twin's legs: their SLIP sprints are made ahead too.
+            for blade in study.blades:
+                if (blade.base or study.map_recording) == cfg.name:
+                    sprints[blade.name] = _ahead(pool, _blade_sprint, blade, trial, study.sim_stances)
+        an = analyses[study.map_recording]
+        reconstruction, no_worse, passed = _reconstruction(an, out, messages)
         ok &= passed
-    an = analyses[study.map_recording]
-    reconstruction, no_worse, passed = _reconstruction(an, out, messages)
-    ok &= passed
-    form = "quadratic" if "quadratic" in study.forms else study.forms[0]
-    maps, map_entries, passed = _maps(study, twins, analyses, form, progress, messages)
-    ok &= passed
-    runs, blade_entries, references = [], {}, {}
-    for blade in study.blades:
-        run_, entry, ref, passed = _blade(study, blade, twins, maps, true_hip, form, out, progress, messages)
-        runs.append(run_)
-        blade_entries[blade.name] = entry
-        if ref is not None:
-            references[blade.label] = ref
+        form = "quadratic" if "quadratic" in study.forms else study.forms[0]
+        maps, map_entries, passed = _maps(study, twins, analyses, form, progress, messages)
         ok &= passed
-    for rec in dict.fromkeys(b.base or study.map_recording for b in study.blades):
-        # The digital human of each base recording, for other tools (Pinocchio, ROS, OpenSim importers).
-        out.write_text(f"exports/human_{rec}.urdf", twins[rec].human.urdf)
-    _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm, references)
+        runs, blade_entries, references, gifs = [], {}, {}, []
+        perfect = {b.name: _perfect_run(study, b, twins, maps, sprints[b.name], pool) for b in study.blades}
+        for blade in study.blades:
+            run_, entry, ref, passed, gif = _blade(study, blade, twins, maps, true_hip, form, out, progress, messages,
+                                                   sprints[blade.name], perfect[blade.name], pool)
+            runs.append(run_)
+            blade_entries[blade.name] = entry
+            gifs.append(gif)
+            if ref is not None:
+                references[blade.label] = ref
+            ok &= passed
+        for rec in dict.fromkeys(b.base or study.map_recording for b in study.blades):
+            # The digital human of each base recording, for other tools (Pinocchio, ROS, OpenSim importers).
+            out.write_text(f"exports/human_{rec}.urdf", twins[rec].human.urdf)
+        _figures(out, an, runs, twins[study.map_recording].human, study.max_ik_rms_mm, references)
+        for gif in gifs:
+            gif()
+        for check in checks:
+            ok &= check()
     return WholeBodySummary(
-        kind=study.kind, name=study.name, description=study.description, messages=tuple(messages), success=bool(ok),
+        kind=study.kind, name=study.name, description=study.description, messages=tuple(_flat(messages)),
+        success=bool(ok),
         twins=twin_entries, reconstruction=reconstruction, maps=map_entries, blades=blade_entries,
         paper_reconstruction_mm=PAPER_RECONSTRUCTION_MM, quadratic_no_worse=no_worse,
         elapsed_s=time.perf_counter() - t0)

@@ -233,7 +233,7 @@ def analyse_trial(
     ik = solve_ik(human, pos, settings=IKSettings())
     dt = 1.0 / markers.rate_hz
     motion = differentiate_motion(human, ik.q, dt, cutoff_hz=cutoff_hz, t0_s=markers.start_s)
-    bt = body_trajectory(human, motion.q, motion.v, motion.a)
+    bt = body_trajectory(human, motion.q, motion.v, motion.a, markers=False)
     # Layer A: COM from the force; its initial position and velocity are the least-squares fit of
     # the integrated COM to the IK model's COM over all frames (one frame's filtered velocity
     # biased K by -30 % through the drift it starts).
@@ -518,6 +518,7 @@ def simulate_blade(
     ik_max_iterations: int = 1000,
     blend_frames: int = 3,
     markers_m: np.ndarray | None = None,
+    sprint: tuple | None = None,
 ) -> BladeRun:
     """Simulate the SLIP with ``blade`` on ``base``'s legs, reconstruct, run IK and ID.
 
@@ -531,12 +532,14 @@ def simulate_blade(
 
     ``markers_m`` (frames from the same start, at ``rate_hz``) replaces the reconstruction: with
     the true markers of the twin that wore the blade, the run shows what a perfect
-    reconstruction would give through the same IK, filter and ID.
+    reconstruction would give through the same IK, filter and ID. ``sprint`` is the blade's
+    ``(steps, start)`` from :func:`rspopt.wholebody.twin.slip_sprint` when already made (the
+    same for both ways of one blade).
     """
     biped = base.with_blade(K=blade.K, D=blade.D)
     g = GRAVITY_M_PER_S2
     try:
-        steps, start = slip_sprint(biped, settings, n_stances, g=g)
+        steps, start = slip_sprint(biped, settings, n_stances, g=g) if sprint is None else sprint
     except InputError as err:
         raise InputError(err.reason, field=f"blades.{blade.name}", value=blade.K) from None
     t_end = float(steps.t_liftoff_s[n_stances - 1]) + 0.02
@@ -569,7 +572,7 @@ def simulate_blade(
     motion = differentiate_motion(human, ik.q, 1.0 / rate_hz, cutoff_hz=cutoff_hz, t0_s=float(inputs.t_s[0]))
     k = inputs.frame
     dt = 1.0 / rate_hz
-    bt = body_trajectory(human, motion.q, motion.v, motion.a)
+    bt = body_trajectory(human, motion.q, motion.v, motion.a, markers=False)
     com_error_mm = 1e3 * np.linalg.norm(bt.com_m - com[k], axis=1)
     # The SLIP's contact force goes through the same processing as a lab's plates
     # (plate_wrenches: integrated twice at 2 kHz, sampled at the frames, filtered and
