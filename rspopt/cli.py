@@ -2,7 +2,7 @@
 
 ``rspopt solve PROBLEM.toml`` validates the problem, runs it and writes ``results/<name>/``;
 ``rspopt check PROBLEM.toml`` only validates; ``rspopt warm-up``, once after installing, compiles
-the simulator so that the first solve does not. Bad input is one line on stderr and exit status 2
+the simulator and the inverse kinematics so that the first solve does not. Bad input is one line on stderr and exit status 2
 (``--debug`` shows the traceback); a failed solve exits with status 1 after writing its run
 folder, which says so.
 
@@ -38,6 +38,7 @@ from .study.spec import ScaledProblem
 __all__ = ["main"]
 
 simulate = defer("rspopt.slip.simulate")  # Numba loads for a solve or a warm-up, never for a report
+kinematics = defer("rspopt.wholebody.kinematics")  # with Pinocchio, only for a warm-up
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -68,8 +69,8 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--results-dir", type=Path, default=Path("results"), help="parent of run folders (default: results)")
     g.add_argument("--quiet", action="store_true", help="no progress lines")
     g.add_argument("--debug", action="store_true", help="show tracebacks")
-    w = sub.add_parser("warm-up", help="compile the simulator once after installing (else the first solve does, "
-                                       "for several seconds)")
+    w = sub.add_parser("warm-up", help="compile the simulator and the inverse kinematics once after installing "
+                                       "(else the first solve does, for several seconds)")
     w.add_argument("--debug", action="store_true", help="show tracebacks")
     c = sub.add_parser("check", help="validate a problem file without solving")
     c.add_argument("problem", type=Path)
@@ -189,9 +190,12 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _warm_up(args: argparse.Namespace) -> int:
-    """Compile the simulator into Numba's cache, so that no solve pays for it (an install runs no hook)."""
+    """Compile the simulator and the inverse kinematics into Numba's cache, so that no solve pays for it
+    (an install runs no hook)."""
     seconds, folder = simulate.compile_simulator()
     print(f"ok: the simulator's machine code is in {folder} ({seconds:.1f} s)")
+    seconds, folder = kinematics.compile_ik()
+    print(f"ok: the inverse kinematics' machine code is in {folder} ({seconds:.1f} s)")
     return 0
 
 

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Mapping
 
 import numpy as np
 
+from .. import accounting
 from ..deferred import defer
 from ..errors import InputError
 from ..params import Subject, table1
@@ -290,7 +291,7 @@ def _background() -> Iterator[ProcessPoolExecutor | None]:
     residual), the blades' SLIP sprints and the GIFs need nothing the run computes later, so
     the worker makes them ahead while this process analyses the twins,
     fits the maps and runs IK and ID (forked: it starts with every module already imported).
-    Their time is not in this process's accounting ledger.
+    Each call's accounting comes back with its result and is added to this process's ledger.
     """
     if (os.cpu_count() or 1) < 2 or "fork" not in multiprocessing.get_all_start_methods():
         yield None
@@ -310,17 +311,31 @@ def _ahead(pool: ProcessPoolExecutor | None, fn: Callable[..., Any], *args: Any,
     is then raised as it would be without a worker (an ``InputError`` naming its field, which a
     result from another process would not carry).
     """
-    future = pool.submit(fn, *args, **kwargs) if pool is not None else None
+    future = pool.submit(_counted, fn, *args, **kwargs) if pool is not None else None
+    done: list[Any] = []
 
     def result() -> Any:
+        if done:
+            return done[0]
         if future is not None:
             try:
-                return future.result()
+                value, cost = future.result()
             except Exception:  # run it here: the same function, so the same result or the same error
                 pass
-        return fn(*args, **kwargs)
+            else:
+                accounting.merge(cost)
+                done.append(value)
+                return value
+        done.append(fn(*args, **kwargs))
+        return done[0]
 
     return result
+
+
+def _counted(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> tuple[Any, dict]:
+    """``fn(*args, **kwargs)`` in the background worker, with what it cost there (its ledger's growth)."""
+    before = accounting.ledger()
+    return fn(*args, **kwargs), accounting.since(before)
 
 
 def _twin_and_truth(cfg: TwinSettings, subject: Any) -> tuple[TwinTrial, dict]:

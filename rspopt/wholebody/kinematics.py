@@ -1093,3 +1093,28 @@ def align_com(
         v[k, :3] += rot.T @ dv
         a[k, :3] += rot.T @ da - _cross3(omega, rot.T @ dv)
     return Motion(motion.t_s, q, v, a)
+
+
+def compile_ik() -> tuple[float, str]:
+    """Compile the inverse kinematics into Numba's on-disk cache, now (see
+    :func:`rspopt.slip.simulate.compile_simulator`, which ``rspopt warm-up`` calls with it): a
+    few frames of the paper's amputee following a synthetic motion, fitted with and without an
+    occluded marker and with weights, so that every compiled branch is built.
+
+    Returns
+    -------
+    tuple
+        Seconds it took and the cache folder.
+    """
+    from ..params import paper_subject
+    from .human import build_human
+
+    t0 = time.perf_counter()
+    human = build_human(paper_subject())
+    motion = synthetic_motion(human, np.arange(3) * 0.005, speed_m_per_s=7.11, amplitude_rad=0.1, seed=0)
+    markers = body_trajectory(human, motion.q, motion.v, motion.a).marker_positions_m.copy()
+    solve_ik(human, markers)
+    markers[1, 0] = np.nan  # an occluded marker
+    solve_ik(human, markers, weights=np.linspace(0.5, 1.5, markers.shape[1]))
+    folder = getattr(getattr(_fit_frame_compiled, "_cache", None), "_cache_path", "Numba's cache")
+    return time.perf_counter() - t0, str(folder)
