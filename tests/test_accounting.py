@@ -142,3 +142,17 @@ def test_warm_up_leaves_nothing_for_the_first_solve_to_compile(tmp_path):
             "assert not any(misses.values()) and all(hits.values()), (misses, hits)\n")
     run = subprocess.run([sys.executable, "-c", code], env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
+    # The inverse kinematics too: a whole-body run's first IK would compile for about 12 s.
+    assert f"ok: the inverse kinematics' machine code is in {tmp_path / 'numba'}" in done.stdout
+    code = ("import numpy as np\n"
+            "from rspopt.params import paper_subject\n"
+            "from rspopt.wholebody import kinematics as K\n"
+            "from rspopt.wholebody.human import build_human\n"
+            "h = build_human(paper_subject())\n"
+            "m = K.synthetic_motion(h, np.arange(4) * 0.005, speed_m_per_s=7.0, amplitude_rad=0.2, seed=4)\n"
+            "K.solve_ik(h, K.body_trajectory(h, m.q, m.v, m.a).marker_positions_m)\n"
+            "f = K._fit_frame_compiled\n"
+            "print(f.stats.cache_misses, f.stats.cache_hits)\n"
+            "assert not sum(f.stats.cache_misses.values()) and sum(f.stats.cache_hits.values())\n")
+    run = subprocess.run([sys.executable, "-c", code], env=env, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
