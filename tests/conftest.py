@@ -107,15 +107,19 @@ def pytest_collection_modifyitems(config, items):
     # Under pytest-xdist (--dist loadgroup) a test file's tests run on one worker, so that its
     # module-scoped fixtures (solved strides, identified legs, built models) are made once, not
     # once per worker; tests of several files that share a solve name their own group.
+    # Files whose tests share nothing costly (each runs rspopt as a subprocess, or its own small
+    # solve) are spread test by test instead, so that the two workers finish together.
     for item in items:
-        if not any(True for _ in item.iter_markers("xdist_group")):
+        shares = getattr(item.module, "SHARED_FIXTURES", True)
+        if shares and not any(True for _ in item.iter_markers("xdist_group")):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
     # The main job alone solves for minutes: regenerating it in every run would put the suite past
     # its 150 s budget, so those checks run on request (before committing results/), and a cheap
     # decisive part of each runs always (see tests/test_results.py).
     if config.getoption("--regenerate"):
         return
-    skip = pytest.mark.skip(reason="re-solves a shipped problem for minutes: run with --regenerate")
     for item in items:
-        if "regenerate" in item.keywords:
-            item.add_marker(skip)
+        mark = item.get_closest_marker("regenerate")
+        if mark is not None:
+            why = mark.kwargs.get("reason", "re-solves a shipped problem for minutes")
+            item.add_marker(pytest.mark.skip(reason=f"{why}: run with --regenerate"))

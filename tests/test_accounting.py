@@ -14,6 +14,8 @@ import pytest
 from rspopt import accounting
 from rspopt.slip.simulate import InitialState, simulate_sprint
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -92,6 +94,7 @@ values = [1.5e4, 1.7e4, 1.9e4, 2.1e4, 2.3e4, 2.5e4]
 """
 
 
+@pytest.mark.slow  # about 2 s
 def test_a_studys_worker_processes_are_in_the_ledger_written_at_exit(tmp_path):
     """Six points, each one sprint, on two worker processes: the coordinator simulates nothing
     itself, so every integrator second and count in its ledger came back from a worker."""
@@ -121,7 +124,10 @@ def test_merge_adds_another_processs_ledger_and_refuses_unknown_categories():
         accounting.merge({"lunch": {"seconds": 1.0, "count": 1}})
 
 
-@pytest.mark.slow  # compiles the simulator from nothing: 6-9 s on the 2-core machine
+# The CI's install runs `rspopt warm-up` itself (README); this check that it leaves nothing to
+# compile starts from an empty cache, which costs a quarter of the suite's 150 s budget.
+@pytest.mark.slow
+@pytest.mark.regenerate(reason="compiles the simulator and the inverse kinematics from an empty cache (about 25 s)")
 def test_warm_up_leaves_nothing_for_the_first_solve_to_compile(tmp_path):
     """After ``rspopt warm-up`` into an empty Numba cache, a process that runs every compiled
     path of the simulator (one sprint, a K x D grid, a trajectory) compiles nothing."""

@@ -53,6 +53,7 @@ def test_without_limits_the_athlete_nlp_is_the_minimum_effort_codesign():
     assert with_rows.D == pytest.approx(plain.D, rel=1e-6)
 
 
+@pytest.mark.slow  # about 2 s
 def test_calibration_reproduces_the_measured_speed(calibrated):
     assert calibrated.success
     assert abs(calibrated.speed_error_m_per_s) < 1e-6
@@ -84,6 +85,7 @@ def test_force_and_friction_limits_hold_on_the_simulators_finer_grid(calibrated)
     assert sol.limit_use.friction_ratio <= ath.friction_coefficient + 1e-9
 
 
+@pytest.mark.slow  # about 3 s
 def test_doubling_the_minimum_swing_time_lowers_top_speed(sprinter, calibrated, nlp):
     slow = top_speed(sprinter, calibrated.athlete.with_(min_swing_time_s=0.72), nlp=nlp)
     assert slow.success
@@ -124,6 +126,7 @@ def test_codesign_frees_the_blade_and_respects_its_bounds(sprinter, calibrated, 
     assert np.max(np.abs(opt.periodicity_error())) < 1e-6
 
 
+@pytest.mark.slow  # about 3 s
 def test_robust_codesign_shares_one_blade_and_beats_the_nominal_blade_on_average(sprinter, calibrated, nlp):
     design = BladeDesign((8e3, 6e4), (0.0, 200.0), None, (1.04, 1.10))
     opt = codesign_top_speed(sprinter, calibrated.athlete, design, nlp=nlp, warm_start=calibrated.check)

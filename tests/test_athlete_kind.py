@@ -9,6 +9,8 @@ import pytest
 
 from rspopt.cli import main
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 REPO = Path(__file__).resolve().parents[1]
 MAIN_JOB = REPO / "problems" / "codesign_sprinter.toml"
 

@@ -257,6 +257,7 @@ def test_a_force_com_off_the_plates_is_refused_with_the_reason(slip_run, tmp_pat
     assert _solve(p, tmp_path / "r", capsys)[0] == 0
 
 
+@pytest.mark.slow  # about 2 s
 def test_a_thin_leg_assignment_is_a_warning_per_stance(slip_run, tmp_path, capsys):
     c3d = _slip_trial(tmp_path, slip_run, close_feet=True)
     p = _slip_problem(tmp_path, c3d, 'markers = ["LPelvis", "RPelvis"]')
@@ -286,6 +287,7 @@ def test_forces_too_large_for_the_given_mass_are_a_warning_with_the_human_range(
             assert "body weights (prosthetic leg)" in force[0] and "Clark & Weyand 2014" in force[0]
 
 
+@pytest.mark.slow  # about 2 s
 def test_two_stances_per_leg_give_an_interval_flagged_as_unreliable(sprinter, tmp_path, capsys):
     # Before: K 12.87 [12.87-17.05] kN/m from 2 stances, with no warning.
     data = synthetic_dataset(SyntheticConfig(n_stances_per_leg=2, seed=3, force_noise_n=20.0, com_noise_m=2e-3),
@@ -377,6 +379,7 @@ def _codesign_text(legs: str) -> str:
     return text[:start] + legs + "\n" + text[end:]
 
 
+@pytest.mark.slow  # about 4 s
 @pytest.mark.xdist_group("shipped")
 def test_identify_run_stores_its_bootstrap_replicates(twin_identify):
     s = json.loads((twin_identify / "summary.json").read_text())

@@ -12,6 +12,8 @@ import pytest
 from rspopt.errors import InputError
 from rspopt.study.catalogue import Catalogue, PointRecord, export_text, read_export, read_points, write_export
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 PATHS = ("blades[0].K", "subject.mass_kg")
 
 

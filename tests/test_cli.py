@@ -12,6 +12,8 @@ import pytest
 
 from rspopt.cli import main
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 REPO = Path(__file__).resolve().parents[1]
 FORWARD = REPO / "problems" / "paper_forward.toml"
 
@@ -28,6 +30,7 @@ def _small_forward(tmp_path: Path, extra: str = "", replace: tuple[str, str] | N
     return p
 
 
+@pytest.mark.slow  # about 3 s
 def test_solve_writes_complete_run_folder(tmp_path, capsys):
     problem = _small_forward(tmp_path)
     assert main(["solve", str(problem), "--results-dir", str(tmp_path / "res"), "--quiet"]) == 0
@@ -107,6 +110,7 @@ def test_console_command_exits_2_without_traceback(tmp_path):
     assert proc.returncode != 0 and "Traceback" in proc.stderr
 
 
+@pytest.mark.slow  # about 2 s
 def test_verbose_prints_ipopt_log_and_the_run_folder_keeps_it(tmp_path, capsys):
     problem = REPO / "problems" / "paper_identify.toml"
     text = problem.read_text().replace("bootstrap = 200", "bootstrap = 0")
@@ -119,6 +123,7 @@ def test_verbose_prints_ipopt_log_and_the_run_folder_keeps_it(tmp_path, capsys):
     assert log.count("return status: Solve_Succeeded") == 2  # one Eq. 1 fit per leg
 
 
+@pytest.mark.slow  # about 3 s
 def test_an_unreachable_twin_apex_names_the_trial(tmp_path, capsys):
     # Found only when the twin is made (a regulated sprint that cannot hold the apex): still one
     # line naming the file and the trial's field, and nothing left in the results folder.

@@ -21,6 +21,10 @@ from pathlib import Path
 import psutil
 import pytest
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+# Every fault is tried the way a user meets it, through `rspopt` as a subprocess: out of the quick loop.
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parents[1]
 RSPOPT = Path(sys.executable).with_name("rspopt")
 

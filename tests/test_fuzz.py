@@ -36,6 +36,8 @@ from rspopt.study import run as study_run
 from rspopt.study import spec as study_spec
 from rspopt.study.catalogue import read_points
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = {p.stem: tomllib.loads(p.read_text()) for p in sorted((REPO / "problems").glob("*.toml"))}
 FAST = settings(max_examples=150, deadline=timedelta(seconds=2), suppress_health_check=[HealthCheck.too_slow])
@@ -130,6 +132,7 @@ def test_shipped_problems_are_valid(name):
 ODD_VALUES = ("x", "", -1, 0, 2**63 - 1, -1e308, float("nan"), float("inf"), True, [], [1.0, "a"], {}, {"K": 1.0})
 
 
+@pytest.mark.slow  # about 3 s
 @pytest.mark.parametrize("name", sorted(SHIPPED))
 def test_every_field_of_the_shipped_problems_with_odd_values(name):
     # Exhaustive where the random test samples: each field, each odd value, and each deletion.

@@ -35,6 +35,7 @@ def comparison(problem, nlp):
     return compare_blades(problem, transcription=nlp)
 
 
+@pytest.mark.slow  # about 4 s
 def test_optimum_is_interior_and_repeats_in_the_simulator(problem, comparison) -> None:
     opt = comparison.optimum.require_success()
     k_lo, k_hi = problem.design.stiffness_bounds_n_per_m

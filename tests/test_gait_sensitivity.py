@@ -110,6 +110,7 @@ def sprint_optimum():
     return sol, nlp, psol, optimum_sensitivity(nlp, psol), ParametricSolver(nlp, warm_start=True)
 
 
+@pytest.mark.slow  # about 8 s
 @pytest.mark.parametrize("name", ["mass_kg", "prosthetic_theta0_rad", "max_blade_compression_m"])
 def test_sprint_codesign_sensitivity_matches_central_differences(sprint_optimum, name):
     sol, nlp, psol, sens, solver = sprint_optimum
@@ -133,6 +134,7 @@ def test_sprint_sensitivity_names_the_derivatives(sprint_optimum):
     assert named["K_min_n_per_m"]["sprint_time"] == pytest.approx(0.0, abs=1e-9)  # inactive bound
 
 
+@pytest.mark.slow  # about 5 s
 def test_periodic_codesign_sensitivity_matches_central_differences():
     # The same generic machinery on the steady-running co-design NLP of rspopt.gait.periodic.
     from rspopt.gait.periodic import default_codesign_problem, solve_codesign
@@ -170,6 +172,7 @@ def test_periodic_codesign_sensitivity_matches_central_differences():
     assert sens.dx_dbounds[k, 0] == pytest.approx((moved[0].x[k] - moved[1].x[k]) / (2 * h), rel=1e-4)
 
 
+@pytest.mark.slow  # about 5 s
 def test_sprint_sensitivity_to_the_bounds_it_sits_on():
     # Force-limited optimum on K_min: the prices of the stiffness floor and of the force limit.
     rec = table1_recording("sprinter_1e90")

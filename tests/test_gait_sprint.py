@@ -55,6 +55,7 @@ def test_fixed_blade_sprint_time_equals_simulator(athlete, start):
     np.testing.assert_allclose(sol.stance_time_s, sim.steps.stance_time_s, atol=1e-5)
 
 
+@pytest.mark.slow  # about 2 s
 @pytest.mark.parametrize("case", ["start in flight, intact leg first", "soft blade, finish in a stance"])
 def test_other_schedules_match_the_simulator(athlete, case):
     if case.startswith("start in flight"):
@@ -72,6 +73,7 @@ def test_other_schedules_match_the_simulator(athlete, case):
     assert sol.simulated_schedule_matches
 
 
+@pytest.mark.slow  # about 2 s
 def test_compression_limit_gives_interior_optimum_that_resimulates(athlete, start):
     prob = SprintCodesignProblem(athlete, start, max_blade_compression_m=0.25)
     sol = solve_sprint_codesign(prob, settings=COARSE).require_success()
@@ -103,6 +105,7 @@ def test_unconstrained_optimum_sits_on_a_schedule_boundary_and_a_hop_improves_it
     assert abs(sol.simulated_sprint_time_s - sol.sprint_time_s) < 1e-6
 
 
+@pytest.mark.slow  # about 2 s
 def test_grid_started_optimum_sits_on_the_lower_bounds(athlete, start):
     # Under the pseudo-code as written a softer, less damped blade is faster: unconstrained, the
     # best blade is the softest and least damped allowed.
@@ -118,6 +121,7 @@ def test_grid_started_optimum_sits_on_the_lower_bounds(athlete, start):
     assert sol.sprint_time_s <= np.nanmin(times) + 1e-6
 
 
+@pytest.mark.slow  # about 2 s
 def test_force_limit_makes_the_damping_interior(athlete, start):
     # The softest blade peaks at about 3604 N; below that, damping is what lowers the peak force.
     # (Started from the fastest point of a 61 x 21 simulator grid that meets the limit.)

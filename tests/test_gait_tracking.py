@@ -25,6 +25,7 @@ def truth():
     return athlete, stances
 
 
+@pytest.mark.slow  # about 2 s
 def test_noise_free_stances_give_back_the_true_legs(truth):
     athlete, stances = truth
     # 2 RK4 steps per 5 ms sample against the simulator's 5e-4 s steps: the models differ by
@@ -38,6 +39,7 @@ def test_noise_free_stances_give_back_the_true_legs(truth):
     assert fit.com_error_mean_mm < 1e-3
 
 
+@pytest.mark.slow  # about 3 s
 def test_noisy_stances_recover_the_legs_within_the_noise(truth):
     athlete, stances = truth
     rng = np.random.default_rng(7)
@@ -74,6 +76,7 @@ DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 FUKUCHI = DATA / "fukuchi2017-rbds001" / "RBDS001runT35.c3d"
 
 
+@pytest.mark.slow  # about 2 s
 @pytest.mark.skipif(not FUKUCHI.exists(), reason=f"real running data not found at {FUKUCHI}")
 def test_real_treadmill_stances_fit_within_centimetres():
     # Fukuchi et al. 2017 (CC BY 4.0): subject RBDS001, 62 kg, treadmill at 3.5 m/s.

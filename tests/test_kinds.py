@@ -20,6 +20,8 @@ from rspopt.report.build import read_summary
 from rspopt.runfolder import load_run
 from rspopt.study.summary import StudySummary
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 REPO = Path(__file__).resolve().parents[1]
 
 

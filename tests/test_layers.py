@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 ROOT = Path(__file__).resolve().parents[1] / "rspopt"
 
 # Floors, lowest first: a module may import its own floor and the floors below.
@@ -92,6 +94,7 @@ def _imports(module: str, path: Path) -> list[tuple[str, bool]]:
     return [(m, top) for m, top in found if m.split(".")[0] == "rspopt"]
 
 
+@pytest.mark.slow  # about 3 s
 def test_no_module_imports_a_floor_above_its_own():
     wrong = []
     for module, path in sorted(_modules().items()):

@@ -16,6 +16,8 @@ from rspopt.params import (
     table1_recording,
 )
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 GOOD = dict(L0=1.05, K=1.69e4, D=8.77, H0=0.941, theta0=1.34)
 
 

@@ -9,6 +9,8 @@ import pytest
 
 from rspopt.progress import progress_bar
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 
 class FakeClock:
     """Advances by a fixed step on every reading."""

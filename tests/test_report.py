@@ -118,6 +118,7 @@ def _body_before_first_section(page: str) -> str:
 # ----------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow  # about 2 s
 def test_forward_report_shows_the_runs_numbers_and_every_figure(forward_run):
     paths = rp.build_report(forward_run)
     assert paths.html == forward_run / "report.html" and paths.markdown == forward_run / "report.md"

@@ -28,6 +28,8 @@ from rspopt.report import blocks
 from rspopt.report import build as rp
 from rspopt.runfolder import RunData
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 STATUSES = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Infeasible_Problem_Detected",
             "Maximum_Iterations_Exceeded", "Restoration_Failed", "Maximum_CpuTime_Exceeded",
             "Error_In_Step_Computation", "Invalid_Number_Detected")

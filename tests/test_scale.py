@@ -28,6 +28,8 @@ from rspopt.study import run as study_run
 from rspopt.study import spec as study_spec
 from rspopt.study.catalogue import read_points
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 REPO = Path(__file__).resolve().parents[1]
 
 BASE = """
@@ -353,6 +355,7 @@ def test_process_pool_study_publishes_a_complete_run_folder(tmp_path):
                                          if r.status == "ok" and r.id != best.id and f"| {r.id} |" in table)
 
 
+@pytest.mark.slow  # about 4 s
 def test_dask_local_cluster_gives_identical_results(tmp_path):
     distributed = pytest.importorskip("distributed")
     problem = _problem(nk=4)
@@ -387,6 +390,7 @@ def test_a_worker_that_dies_loses_only_its_own_point(tmp_path):
     assert summary.counts == {"ok": 18, "crashed": 2}
 
 
+@pytest.mark.slow  # about 6 s
 def test_a_dask_worker_that_dies_loses_only_its_own_point(tmp_path):
     distributed = pytest.importorskip("distributed")
     import dask
@@ -441,6 +445,7 @@ def _start_when_points(cmd: list[str], catalogue: Path, n: int) -> subprocess.Po
     return proc
 
 
+@pytest.mark.slow  # about 5 s
 def test_a_dask_study_killed_with_sigkill_leaves_no_process_and_an_idle_cluster(tmp_path):
     """``rspopt solve --scheduler`` spawns no Dask process: the workers are the cluster's (here a
     LocalCluster of this test), and they must outlive a client that dies. What the coordinator
@@ -480,6 +485,7 @@ LOCAL_CLUSTER_DRIVER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # about 3 s
 def test_a_coordinator_killed_with_its_own_local_cluster_takes_the_workers_with_it(tmp_path):
     """A script that starts a LocalCluster and runs a study on it (as the tests above do) is the
     parent of the cluster's worker processes: SIGKILLed, it leaves none of them behind."""
@@ -585,6 +591,7 @@ DRIVER = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # about 3 s
 def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path):
     # 400 m races make each point a few ms, so that a 1-worker study lasts a few seconds.
     study = GRID.replace("[study]", "[study]\nchunk_size = 3")

@@ -18,6 +18,8 @@ from rspopt.signal import (
     true_runs,
 )
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 RATE = 200.0
 
 

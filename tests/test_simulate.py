@@ -20,6 +20,8 @@ from rspopt.slip.simulate import (
 )
 from rspopt.slip.simulate_scipy import sprint_time_scipy
 
+SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
+
 
 def test_paper_times_within_5_percent_and_xtreme_slower(sprinter, xtreme_on_sprinter, paper_start):
     t_s = simulate_sprint(sprinter, paper_start).sprint_time_s

@@ -13,6 +13,7 @@ from rspopt.cli import main
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow  # about 3 s
 def test_paper_identify_recovers_table1_like_legs(tmp_path):
     text = (REPO / "problems" / "paper_identify.toml").read_text().replace("bootstrap = 200", "bootstrap = 40")
     problem = tmp_path / "paper_identify.toml"

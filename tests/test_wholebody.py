@@ -172,6 +172,7 @@ def test_sagittal_inputs_put_the_lateral_state_on_the_training_values():
     assert np.array_equal(sim.com_m[:, :2], com[:, :2])
 
 
+@pytest.mark.slow  # about 6 s
 def test_study_end_to_end(tmp_path):
     raw = read_toml(PROBLEM)
     raw["twin"]["n_stances"] = 4
