@@ -14,6 +14,8 @@ import pytest
 from rspopt import accounting
 from rspopt.slip.simulate import InitialState, simulate_sprint
 
+from forward_problems import forward_text  # noqa: E402  (tests/)
+
 SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
 
 REPO = Path(__file__).resolve().parents[1]
@@ -64,27 +66,7 @@ def test_the_ledger_is_written_at_exit_only_when_asked(tmp_path):
     assert not out.exists()
 
 
-STUDY = """
-name = "acc_study"
-kind = "forward"
-[subject]
-preset = "paper"
-[legs.prosthetic]
-preset = "table1.sprinter_1e90.prosthetic"
-[legs.intact]
-preset = "table1.sprinter_1e90.intact"
-[initial]
-x_m = 0.0
-y_m = 0.941
-vx_m_per_s = 7.11
-vy_m_per_s = 0.0
-first_leg = "prosthetic"
-[simulation]
-finish_distance_m = 30.0
-[[blades]]
-name = "blade"
-K = 1.69e4
-D = 8.77
+STUDY = forward_text(name="acc_study") + """
 [study]
 method = "grid"
 chunk_size = 2

@@ -21,37 +21,14 @@ from pathlib import Path
 import psutil
 import pytest
 
+from forward_problems import forward_problem  # noqa: E402  (tests/)
+
 SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
 # Every fault is tried the way a user meets it, through `rspopt` as a subprocess: out of the quick loop.
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
 RSPOPT = Path(sys.executable).with_name("rspopt")
-
-FORWARD = """
-name = "{name}"
-kind = "forward"
-{top}
-[subject]
-preset = "paper"
-[legs.prosthetic]
-preset = "table1.sprinter_1e90.prosthetic"
-[legs.intact]
-preset = "table1.sprinter_1e90.intact"
-[initial]
-x_m = 0.0
-y_m = 0.941
-vx_m_per_s = 7.11
-vy_m_per_s = 0.0
-first_leg = "prosthetic"
-[simulation]
-finish_distance_m = {distance}
-{simulation}
-[[blades]]
-name = "blade"
-K = 1.69e4
-D = 8.77
-"""
 
 STUDY = """
 [study]
@@ -69,14 +46,6 @@ values = [0.0, 200.0, 1500.0]
 path = "subject.mass_kg"
 values = [60.0, 72.0]
 """
-
-
-def forward_problem(tmp_path: Path, *, name: str = "fw", distance: float = 30.0, simulation: str = "",
-                    study: str = "", top: str = "") -> Path:
-    """A forward problem file that solves in about a second (a 30 m sprint, one blade)."""
-    path = tmp_path / f"{name[:40]}.toml"
-    path.write_text(FORWARD.format(name=name, distance=distance, simulation=simulation, top=top) + study)
-    return path
 
 
 def tree_digest(folder: Path) -> dict[str, str]:

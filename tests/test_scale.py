@@ -28,32 +28,11 @@ from rspopt.study import run as study_run
 from rspopt.study import spec as study_spec
 from rspopt.study.catalogue import read_points
 
+from forward_problems import forward_text  # noqa: E402  (tests/)
+
 SHARED_FIXTURES = False  # its tests are spread over the xdist workers one by one (tests/conftest.py)
 
 REPO = Path(__file__).resolve().parents[1]
-
-BASE = """
-name = "kd_study"
-kind = "forward"
-[subject]
-preset = "paper"
-[legs.prosthetic]
-preset = "table1.sprinter_1e90.prosthetic"
-[legs.intact]
-preset = "table1.sprinter_1e90.intact"
-[initial]
-x_m = 0.0
-y_m = 0.941
-vx_m_per_s = 7.11
-vy_m_per_s = 0.0
-first_leg = "prosthetic"
-[simulation]
-finish_distance_m = {distance}
-[[blades]]
-name = "blade"
-K = 1.69e4
-D = 8.77
-"""
 
 GRID = """
 [study]
@@ -73,7 +52,7 @@ values = [60.0, 72.0]
 
 
 def _doc(study: str = GRID, *, distance: float = 100.0, **fmt) -> dict:
-    return tomllib.loads(BASE.format(distance=distance) + study.format(**fmt))
+    return tomllib.loads(forward_text(name="kd_study", distance=distance) + study.format(**fmt))
 
 
 def _problem(study: str = GRID, *, distance: float = 100.0, file: str = "kd.toml", **fmt) -> study_spec.ScaledProblem:
@@ -451,7 +430,7 @@ def test_a_dask_study_killed_with_sigkill_leaves_no_process_and_an_idle_cluster(
     LocalCluster of this test), and they must outlive a client that dies. What the coordinator
     owes is that its own tree is gone and that the cluster drops its work (no task left)."""
     distributed = pytest.importorskip("distributed")
-    (tmp_path / "kd.toml").write_text(BASE.format(distance=400.0) + GRID.format(nk=40))  # 240 points
+    (tmp_path / "kd.toml").write_text(forward_text(name="kd_study", distance=400.0) + GRID.format(nk=40))  # 240 points
     res = tmp_path / "res"
     catalogue = study_run.partial_folder(res, "kd_study") / "catalogue.sqlite"
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
@@ -490,7 +469,7 @@ def test_a_coordinator_killed_with_its_own_local_cluster_takes_the_workers_with_
     """A script that starts a LocalCluster and runs a study on it (as the tests above do) is the
     parent of the cluster's worker processes: SIGKILLed, it leaves none of them behind."""
     pytest.importorskip("distributed")
-    (tmp_path / "kd.toml").write_text(BASE.format(distance=400.0) + GRID.format(nk=40))
+    (tmp_path / "kd.toml").write_text(forward_text(name="kd_study", distance=400.0) + GRID.format(nk=40))
     res = tmp_path / "res"
     catalogue = study_run.partial_folder(res, "kd_study") / "catalogue.sqlite"
     proc = _start_when_points([sys.executable, "-c", LOCAL_CLUSTER_DRIVER, str(tmp_path / "kd.toml"), str(res)],
@@ -595,7 +574,7 @@ DRIVER = textwrap.dedent("""
 def test_sigkill_midway_then_resume_equals_an_uninterrupted_run(tmp_path):
     # 400 m races make each point a few ms, so that a 1-worker study lasts a few seconds.
     study = GRID.replace("[study]", "[study]\nchunk_size = 3")
-    (tmp_path / "kd.toml").write_text(BASE.format(distance=400.0) + study.format(nk=80))
+    (tmp_path / "kd.toml").write_text(forward_text(name="kd_study", distance=400.0) + study.format(nk=80))
     problem = load.load_scaled(tmp_path / "kd.toml")
     total = problem.spec.n_points
     res = tmp_path / "res"
@@ -632,7 +611,7 @@ def test_command_line_solves_and_resumes_a_study(tmp_path, capsys):
     from rspopt.cli import main
 
     problem = tmp_path / "kd.toml"
-    problem.write_text(BASE.format(distance=100.0) + GRID.format(nk=3))
+    problem.write_text(forward_text(name="kd_study", distance=100.0) + GRID.format(nk=3))
     rc = main(["check", str(problem)])
     err = capsys.readouterr().err
     if rc == 2 and "study: unknown key" in err:
