@@ -73,7 +73,7 @@ def main() -> None:
 
         t0 = time.perf_counter()
         with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                          dashboard_address=None) as cluster:
+                          dashboard_address=":0") as cluster:
             t_cluster = time.perf_counter() - t0
             t1 = time.perf_counter()
             dask_summary, dask_run = solve_study(problem, results_dir=Path(tmp) / "dask",

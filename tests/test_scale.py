@@ -340,7 +340,7 @@ def test_dask_local_cluster_gives_identical_results(tmp_path):
     problem = _problem(nk=4)
     _, pool_run = study_run.solve_study(problem, results_dir=tmp_path / "pool", workers=2)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         summary, dask_run = study_run.solve_study(problem, results_dir=tmp_path / "dask",
                                               scheduler=cluster.scheduler_address)
@@ -379,7 +379,7 @@ def test_a_dask_worker_that_dies_loses_only_its_own_point(tmp_path):
     # The scheduler gives up on a task at its first dead worker (default: 3), to keep this short.
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                      dashboard_address=None) as cluster:
+                                      dashboard_address=":0") as cluster:
             summary, run = study_run.solve_study(_problem(study), results_dir=tmp_path,
                                              scheduler=cluster.scheduler_address, evaluators={"forward": _killing})
     recs = read_points(run / "catalogue.sqlite")
@@ -434,7 +434,7 @@ def test_a_dask_study_killed_with_sigkill_leaves_no_process_and_an_idle_cluster(
     res = tmp_path / "res"
     catalogue = study_run.partial_folder(res, "kd_study") / "catalogue.sqlite"
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+                                  dashboard_address=":0") as cluster, distributed.Client(cluster) as client:
         workers = client.run(os.getpid)
         rspopt = Path(sys.executable).with_name("rspopt")
         proc = _start_when_points([str(rspopt), "solve", str(tmp_path / "kd.toml"), "--results-dir", str(res),
@@ -459,7 +459,7 @@ LOCAL_CLUSTER_DRIVER = textwrap.dedent("""
     from rspopt.study.run import solve_study
     if __name__ == "__main__":
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                      dashboard_address=None) as cluster:
+                                      dashboard_address=":0") as cluster:
             solve_study(load_scaled(sys.argv[1]), results_dir=sys.argv[2], scheduler=cluster.scheduler_address)
 """)
 
