@@ -3,6 +3,7 @@ worker crashes, interruption and resume (including a SIGKILL of the whole study)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import random
@@ -652,3 +653,22 @@ def test_study_figures_of_a_scattered_design(tmp_path):
     assert all((tmp_path / "lhs" / n).stat().st_size > 1000 for n in names)
     with RunFolder(tmp_path, "none") as out:
         assert study_run.study_figures(out, "codesign", ["a"], recs[-1:]) == []  # nothing ok: no figure
+
+
+def test_steady_codesign_points_share_one_nlp_per_schedule_and_equal_a_fresh_one(monkeypatch):
+    # A study's points reuse the stride NLP built for their schedule (its derivatives are most of
+    # a point's cost); a point solved on the shared NLP equals one solved on a fresh NLP.
+    from rspopt.gait import periodic
+    from rspopt.kinds import codesign as kc
+    from rspopt.problem_file.load import load_problem
+
+    monkeypatch.setattr(kc, "_POINT_NLPS", {})
+    study = load_problem(REPO / "problems" / "codesign_effort.toml", base_dir=REPO)
+    heavier = dataclasses.replace(study, problem=dataclasses.replace(
+        study.problem, gait=dataclasses.replace(study.problem.gait, biped=dataclasses.replace(study.problem.gait.biped, mass_kg=72.0))))
+    first, second = kc.evaluate_point(study), kc.evaluate_point(heavier)
+    assert list(kc._POINT_NLPS) == [study.problem.gait.schedule]
+    fresh = periodic.solve_codesign(heavier.problem)
+    assert second.status == "ok" and second.objective == fresh.objective
+    assert (second.figures["K"], second.figures["D"]) == (fresh.K, fresh.D)
+    assert first.objective != second.objective  # the two points differ

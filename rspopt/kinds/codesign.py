@@ -444,12 +444,21 @@ def gait_outcome(solution: GaitSolution) -> PointOutcome:
     return PointOutcome("ok" if ok else "not_converged", objective, figures)
 
 
+# One NLP per stride schedule in this process: a study's points differ in the athlete, blade and
+# bounds (the NLP's parameters and bounds), not in its structure, so a worker generates the
+# derivatives once instead of once per point (7.4 of 11 worker-seconds on study_codesign_mass).
+_POINT_NLPS: dict[Any, Any] = {}
+
+
 def evaluate_point(study: PeriodicCodesignStudy, *, trajectories: bool = False) -> PointOutcome:
     """Point evaluator of a steady-running ``codesign`` study: the blade K, D and its periodic
     stride at least effort (the optimum only: no blade comparison, multi-start or continuation,
     which belong to the single-problem report). Figures add the effort per metre and the
     forward simulator's periodicity check of the returned gait."""
-    sol = periodic.solve_codesign(study.problem)
+    key = study.problem.gait.schedule
+    if key not in _POINT_NLPS:
+        _POINT_NLPS[key] = transcription.GaitTranscription(key)
+    sol = periodic.solve_codesign(study.problem, transcription=_POINT_NLPS[key])
     outcome = gait_outcome(sol)
     if sol.success:
         extra = {"effort_j_per_m": sol.effort_j_per_m,
