@@ -15,7 +15,7 @@ import fcntl
 import shutil
 import time
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import IO, Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -44,19 +44,22 @@ def partial_folder(results_dir: str | Path, name: str) -> Path:
     return Path(results_dir) / f".partial-{name}"
 
 
-def _refuse_if_running(staging: Path) -> None:
-    """An :class:`InputError` if a live coordinator holds the study's lock in ``staging``."""
+def _lock(staging: Path) -> IO[str]:
+    """Take the study's lock in ``staging`` (its open file, which holds it until closed).
+
+    One coordinator per study: a second one would write the same points twice, and a second run
+    that resumed or replaced the folder would do so under the first one's feet. A POSIX record
+    lock, not flock: forked pool workers do not inherit it, so it goes with the coordinator (also
+    when the coordinator is killed and its workers linger).
+    """
+    fh = open(staging / ".lock", "a")
     try:
-        probe = open(staging / ".lock", "a")
+        fcntl.lockf(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
-        return  # no lock file can be opened: no coordinator holds one
-    with probe:
-        try:
-            fcntl.lockf(probe, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise InputError("another rspopt process is running this study now; wait for it to finish "
-                             "or stop it", file=staging) from None
-        fcntl.lockf(probe, fcntl.LOCK_UN)
+        fh.close()
+        raise InputError("another rspopt process is running this study now; wait for it to finish or stop it",
+                         file=staging) from None
+    return fh
 
 
 class _StudyFolder(RunFolder):
@@ -67,22 +70,14 @@ class _StudyFolder(RunFolder):
         interrupted = staging.exists()
         super().__init__(results_dir, name, overwrite=overwrite, staging=staging)  # checks the final folder
         if interrupted:  # or running: a study being solved now is neither resumed nor replaced
-            _refuse_if_running(staging)
+            _lock(staging).close()
         if interrupted and not resume:
             if not overwrite:
                 raise InputError("an interrupted study is staged here; pass --resume to continue it "
                                  "or --overwrite to start again", file=self.dir)
             shutil.rmtree(self.dir)
             self.dir.mkdir(parents=True)
-        # One coordinator per study: a second one would write the same points twice. A POSIX
-        # record lock, not flock: forked pool workers do not inherit it, so it goes with the
-        # coordinator (also when the coordinator is killed and its workers linger).
-        self._lock = open(self.dir / ".lock", "w")
-        try:
-            fcntl.lockf(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self._lock.close()
-            raise InputError("another rspopt process is running this study", file=self.dir) from None
+        self._lock = _lock(self.dir)
 
     def __exit__(self, exc_type, exc, tb) -> None:
         try:
@@ -184,7 +179,8 @@ def solve_study(
     ``resume=True`` continues it (refused if the problem changed since). When every point is in,
     ``summary.json`` (:class:`rspopt.study.summary.StudySummary`) is written and the folder
     renamed to ``results_dir/<name>/``, with ``catalogue.csv``, the catalogue without its
-workers and times (the same bytes whenever the same study is solved). Options as in :func:`rspopt.study.executor.run_points`.
+    workers and times (the same bytes whenever the same study is solved). Options as in
+    :func:`rspopt.study.executor.run_points`.
 
     Raises
     ------
