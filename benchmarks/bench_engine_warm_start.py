@@ -1,4 +1,5 @@
-"""Benchmark: the main job's muscle-engine design with and without multiplier warm starts.
+"""Benchmark: the main job's muscle-engine design with and without multiplier warm starts, and
+with either globalization of Ipopt's adaptive barrier on the solves that start without multipliers.
 
 Run: ``.venv/bin/python benchmarks/bench_engine_warm_start.py [--problem problems/codesign_sprinter.toml]``
 
@@ -10,6 +11,12 @@ other (the main job puts the earlier models and the preload validation on the se
 measures the design alone). Prints the wall time, the solves and Ipopt iterations of each, their
 ratio, and the largest relative difference between their numbers (they must agree: the warm start
 changes the path, not the answer).
+
+The third row is this stop's cold solves
+(:attr:`~rspopt.gait.engine_stride.EngineStrideSettings.cold_globalization`,
+``"never-monotone-mode"``) against the second row's Ipopt default (``"kkt-error"``), both with
+the multiplier warm starts. A different path can end at another local optimum of this nonconvex
+NLP, so the printed difference says whether it did.
 
 Wall-clock numbers depend on the machine's load (2 shared cores): the load average is printed.
 """
@@ -38,9 +45,9 @@ def _numbers(res) -> np.ndarray:
     return np.array(out, dtype=float)
 
 
-def _design(study, warm: bool) -> tuple[float, int, int, np.ndarray]:
+def _design(study, settings: EngineStrideSettings) -> tuple[float, int, int, np.ndarray]:
     """One serial design: wall time (s), solves, Ipopt iterations, its numbers."""
-    nlp = EngineStrideNLP(EngineStrideSettings(warm_start=warm))
+    nlp = EngineStrideNLP(settings)
     count = [0, 0]
     solve = nlp.solve
 
@@ -65,14 +72,22 @@ def main() -> None:
     study = load.load_problem(args.problem)
     print(f"load average {os.getloadavg()[0]:.2f}; {args.problem}, the muscle engine's design, serially")
     rows = {}
-    for label, warm in (("x only (baseline)", False), ("x and multipliers", True)):
-        rows[label] = _design(study, warm)
+    default = "kkt-error"  # Ipopt's own adaptive_mu_globalization
+    for label, settings in (("x only (baseline)", EngineStrideSettings(warm_start=False, cold_globalization=default)),
+                            ("x and multipliers", EngineStrideSettings(cold_globalization=default)),
+                            ("and never-monotone", EngineStrideSettings())):
+        rows[label] = _design(study, settings)
         t, n, it, _ = rows[label]
         print(f"{label:<20} {t:7.1f} s  {n:3d} solves  {it:6d} Ipopt iterations", flush=True)
-    (t0, _, i0, a), (t1, _, i1, b) = rows.values()
-    diff = float(np.max(np.abs(a - b) / np.maximum(np.abs(a), 1e-3)))
+    (t0, _, i0, a), (t1, _, i1, b), (t2, _, i2, c) = rows.values()
+
+    def differ(u: np.ndarray, v: np.ndarray) -> float:
+        return float(np.max(np.abs(u - v) / np.maximum(np.abs(u), 1e-3)))
+
     print(f"ratio (multipliers / baseline): time {t1 / t0:.2f}, iterations {i1 / i0:.2f}; "
-          f"largest relative difference of the numbers {diff:.1e} (target: <= 1e-6)")
+          f"largest relative difference of the numbers {differ(a, b):.1e} (target: <= 1e-6)")
+    print(f"ratio (never-monotone cold solves / multipliers): time {t2 / t1:.2f}, iterations {i2 / i1:.2f}; "
+          f"largest relative difference of the numbers {differ(b, c):.1e} (target: <= 1e-6)")
     print(f"load average {os.getloadavg()[0]:.2f}")
 
 

@@ -94,6 +94,20 @@ class EngineStrideSettings:
         every number the same to 1e-9. The barrier keeps its adaptive rule (under it Ipopt ignores
         ``mu_init``); a monotone barrier from 1e-4 or 1e-6 took 8,922 and 8,441 iterations, and at
         1e-4 one prediction fell to another local optimum (5.46 against 5.60 m/s).
+    cold_globalization:
+        Ipopt's ``adaptive_mu_globalization`` for a solve that starts without multipliers (a cold
+        start, or a start from another stride's ``x`` alone). ``"never-monotone-mode"`` keeps the
+        adaptive barrier from falling back to its monotone mode, which a cold start of this NLP
+        kept doing (the barrier climbing to 1e5 and back). Measured on the main job's calibration
+        (2026-12-25, the same machine, one run each): 11 solves in 12.6 s against 34.0 s with
+        Ipopt's default ``"kkt-error"``, its two cold seeds 68 and 264 iterations against 599 and
+        405, the calibrated F0 the same to 3e-12. Warm starts with multipliers keep the default:
+        with this mode they took more iterations (15.9 s for the same calibration). Re-solved with
+        it, the main job's numbers are the same to 1e-6 but the damping scan's muscle power
+        (below its bound, so the optimum leaves it loose: up to 0.4 % apart); in the re-validated
+        earlier versions, model v5's Xtreme with the recording legs reached another local optimum,
+        5.46 against 5.60 m/s (a different path of the same search), and the failed calibrations
+        of v2 and v3 stop at other infeasible points.
     """
 
     stance_intervals: int = 6
@@ -103,6 +117,7 @@ class EngineStrideSettings:
     tolerance: float = 1e-8
     max_iterations: int = 1000
     warm_start: bool = True
+    cold_globalization: str = "never-monotone-mode"
 
 
 @dataclass(frozen=True)
@@ -852,8 +867,12 @@ def build_engine_solver(name: str, nlp: dict, settings: EngineStrideSettings,
     what :func:`engine_derivatives` gives (``derivatives``: its result, when already built);
     ``warm``: it starts from the given multipliers (when the settings' ``warm_start`` allows)."""
     s = settings
+    with_multipliers = warm and s.warm_start
+    extra = {"mu_strategy": "adaptive"}
+    if not with_multipliers:
+        extra["adaptive_mu_globalization"] = s.cold_globalization
     opts = ipopt_options(tol=s.tolerance, constr_viol_tol=s.tolerance, max_iter=s.max_iterations,
-                         warm_start=warm and s.warm_start, extra={"mu_strategy": "adaptive"})
+                         warm_start=with_multipliers, extra=extra)
     run_on, functions = derivatives or engine_derivatives(nlp, settings, twin)
     opts.update(functions)
     return build_solver(name, run_on, opts)
