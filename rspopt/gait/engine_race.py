@@ -43,13 +43,18 @@ from .race import RaceStart
 __all__ = ["RACE_SETTINGS", "EngineRace", "EngineRaceNLP", "solve_race", "keller_fit", "mono_exponential_fit"]
 
 
-RACE_SETTINGS = EngineStrideSettings(tolerance=1e-7, max_iterations=2000)
+RACE_SETTINGS = EngineStrideSettings(tolerance=1e-7, max_iterations=2000, cold_globalization="kkt-error")
 """The race's discretisation is the stride's; its NLP is larger, so a looser tolerance and more
-iterations. Its solves start from a guess without multipliers, so they run the stride's
-:attr:`~rspopt.gait.engine_stride.EngineStrideSettings.cold_globalization`. Measured on the
-Sprinter 1E90's race (2026-12-25): the 100 m problem in 20.1 min against 25.5 min, with other
-runs on the machine, the same race (59 steps, 16.080 s) to 1e-6; a 5 m race from the blocks in
-40 s against 55 s, its chosen count in 248 iterations against 896, the same time to 4e-13."""
+iterations. Its solves start from a guess without multipliers, yet they keep Ipopt's default
+globalization, not the stride's
+:attr:`~rspopt.gait.engine_stride.EngineStrideSettings.cold_globalization`: the step-count search
+solves counts that cannot run the distance, and without its monotone fallback Ipopt takes far
+longer to say so. Measured on 5 m from a flying 6 m/s (2026-12-25, one run each): counts 4 and 2
+infeasible in 1,632 and 1,323 iterations against 237 and 311, the race 62.4 s against 18.6 s, the
+same count (3) and time. The mode did pay on the Sprinter 1E90's 100 m (19 min 14 s against
+25 min 34 s, the same race to 1e-6) and on 5 m from the blocks (40 s against 55 s): which counts
+it sped up there is not yet measured, so the default stays until a rule is (the short races of
+the suite and of a quick look pay most for the infeasible counts)."""
 
 
 @dataclass(frozen=True)
