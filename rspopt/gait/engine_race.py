@@ -52,9 +52,9 @@ solves counts that cannot run the distance, and without its monotone fallback Ip
 longer to say so. Measured on 5 m from a flying 6 m/s (2026-12-25, one run each): counts 4 and 2
 infeasible in 1,632 and 1,323 iterations against 237 and 311, the race 62.4 s against 18.6 s, the
 same count (3) and time. The mode did pay on the Sprinter 1E90's 100 m (19 min 14 s against
-25 min 34 s, the same race to 1e-6) and on 5 m from the blocks (40 s against 55 s): which counts
-it sped up there is not yet measured, so the default stays until a rule is (the short races of
-the suite and of a quick look pay most for the infeasible counts)."""
+25 min 34 s, the same race to 1e-6) and on 5 m from the blocks (40 s against 55 s). Which of the
+100 m's counts gained is not measured, so the race keeps the default until the count search has
+a rule for it (short races, the suite's among them, pay most for proving counts infeasible)."""
 
 
 @dataclass(frozen=True)

@@ -99,9 +99,10 @@ class EngineStrideSettings:
         start, or a start from another stride's ``x`` alone). ``"never-monotone-mode"`` keeps the
         adaptive barrier from falling back to its monotone mode, which a cold start of this NLP
         kept doing (the barrier climbing to 1e5 and back). Measured on the main job's calibration
-        (2026-12-25, the same machine, one run each): 11 solves in 12.6 s against 34.0 s with
-        Ipopt's default ``"kkt-error"``, its two cold seeds 68 and 264 iterations against 599 and
-        405, the calibrated F0 the same to 3e-12. Warm starts with multipliers keep the default:
+        from seeds (2026-12-25, one run each): 11 solves in 12.6 s against 34.0 s with Ipopt's
+        default ``"kkt-error"`` on quiet cores (17.6 against 32.2 s, 1,438 iterations against
+        2,180, with a race solving on the other core), its two cold seeds 68 and 264 iterations
+        against 599 and 405, the calibrated F0 the same to 4e-12. Warm starts with multipliers keep the default:
         with this mode they took more iterations (15.9 s for the same calibration). Re-solved with
         it, the main job's numbers are the same to 1e-6 but the damping scan's muscle power
         (below its bound, so the optimum leaves it loose: up to 0.4 % apart); in the re-validated
