@@ -102,9 +102,9 @@ class EngineStrideSettings:
         from seeds (2026-12-25, one run each): 11 solves in 12.6 s against 34.0 s with Ipopt's
         default ``"kkt-error"`` on quiet cores (17.6 against 32.2 s, 1,438 iterations against
         2,180, with a race solving on the other core), its two cold seeds 68 and 264 iterations
-        against 599 and 405, the calibrated F0 the same to 4e-12. Warm starts with multipliers keep the default:
-        with this mode they took more iterations (15.9 s for the same calibration). Re-solved with
-        it, the main job's numbers are the same to 1e-6 but the damping scan's muscle power
+        against 599 and 405, the calibrated F0 the same to 4e-12. Warm starts with multipliers
+        keep the default: with this mode too they took longer (15.9 s for the same calibration).
+        Re-solved with it, the main job's numbers are the same to 1e-6 but the damping scan's muscle power
         (below its bound, so the optimum leaves it loose: up to 0.4 % apart); in the re-validated
         earlier versions, model v5's Xtreme with the recording legs reached another local optimum,
         5.46 against 5.60 m/s (a different path of the same search), and the failed calibrations
